@@ -1,0 +1,23 @@
+"""Manifold Bézier core: C¹ piecewise-cubic Bézier splines on R^d, S² and SO(3), in pure numpy (no bpy).
+
+    from blender_manifold_bezier.core import Euclidean, Sphere, SO3, bezier, interpolate, fit
+"""
+
+from .bezier import bezier, weighted_mean
+from .manifold import Euclidean, Manifold, ManifoldError
+from .sphere import Sphere
+from .so3 import SO3
+from .spline import BezierSpline, fit, interpolate
+
+__all__ = [
+    "BezierSpline",
+    "Euclidean",
+    "Manifold",
+    "ManifoldError",
+    "SO3",
+    "Sphere",
+    "bezier",
+    "fit",
+    "interpolate",
+    "weighted_mean",
+]

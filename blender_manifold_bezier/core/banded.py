@@ -1,0 +1,60 @@
+"""Block-tridiagonal linear systems by cyclic reduction: O(n) work in O(log n) vectorized numpy steps.
+
+No pivoting: meant for the symmetric positive definite or strictly diagonally dominant systems of the spline
+solvers, where cyclic reduction (a symmetric permutation of Gaussian elimination) is stable.
+"""
+
+import numpy as np
+
+
+def solve_block_tridiagonal(lower, diag, upper, rhs):
+    """Solve lower[i] x[i-1] + diag[i] x[i] + upper[i] x[i+1] = rhs[i] for i = 0..n-1.
+
+    lower, diag, upper: (n, b, b) blocks (lower[0] and upper[n-1] are ignored); rhs: (n, b, k).
+    Returns x: (n, b, k)."""
+    lower = np.array(lower, dtype=float)
+    diag = np.asarray(diag, dtype=float)
+    upper = np.array(upper, dtype=float)
+    rhs = np.asarray(rhs, dtype=float)
+    lower[0] = 0.0
+    upper[-1] = 0.0
+    return _reduce(lower, diag, upper, rhs)
+
+
+def _reduce(lower, diag, upper, rhs):
+    n = len(diag)
+    if n == 1:
+        return np.linalg.solve(diag, rhs)
+    # Eliminate the odd unknowns: each odd row gives x_odd in terms of its even neighbours.
+    odd = slice(1, None, 2)
+    inv_odd = np.linalg.inv(diag[odd])
+    n_odd = len(inv_odd)
+    # Even row j sees odd rows j-1 (for j >= 2... i.e. all even j > 0) and j+1 (for j + 1 < n).
+    even_lo = lower[0::2]
+    even_up = upper[0::2]
+    m = len(even_lo)
+    new_diag = diag[0::2].copy()
+    new_rhs = rhs[0::2].copy()
+    new_lower = np.zeros_like(even_lo)
+    new_upper = np.zeros_like(even_up)
+    # Left neighbour (odd row j-1) of even rows j = 2, 4, ...: alpha = lower_j inv(diag_{j-1}).
+    alpha = even_lo[1:] @ inv_odd[: m - 1]
+    new_diag[1:] -= alpha @ upper[odd][: m - 1]
+    new_rhs[1:] -= alpha @ rhs[odd][: m - 1]
+    new_lower[1:] = -(alpha @ lower[odd][: m - 1])
+    # Right neighbour (odd row j+1) of even rows j = 0, 2, ... with j + 1 < n.
+    k = n_odd
+    beta = even_up[:k] @ inv_odd
+    new_diag[:k] -= beta @ lower[odd]
+    new_rhs[:k] -= beta @ rhs[odd]
+    new_upper[:k] = -(beta @ upper[odd])
+    x_even = _reduce(new_lower, new_diag, new_upper, new_rhs)
+    # Back-substitute the odd unknowns.
+    right = np.zeros_like(rhs[odd])
+    has_right = 2 * np.arange(n_odd) + 2 < n
+    right[has_right] = upper[odd][has_right] @ x_even[1 : 1 + has_right.sum()]
+    x_odd = inv_odd @ (rhs[odd] - lower[odd] @ x_even[:n_odd] - right)
+    x = np.empty_like(rhs)
+    x[0::2] = x_even
+    x[odd] = x_odd
+    return x

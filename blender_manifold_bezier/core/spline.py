@@ -1,0 +1,209 @@
+"""C¹ composite cubic Bézier splines on a manifold in real time: interpolation and smoothing (MATH.md §2, §3).
+
+How the control points are found (our construction; MATH.md §3.3 lifts far data into each tangent space instead):
+the data are *developed* along the broken geodesic through them — the consecutive logs δ_i = log_{d_i} d_{i+1} are
+carried by parallel transport into the one tangent space T_{d_0} — and the Euclidean natural (or smoothing) spline
+of those differences gives each node its velocity (and, when smoothing, its offset), which is carried back to
+T_{d_i}. Then b_i^± = exp_{p_i}(±Δ v_i / 3) (the "velocity form" of MATH.md §2) makes the spline exactly C¹ in real
+time on any manifold and for any knots. Only neighbours are ever lifted, so nothing wraps around however far the
+data travel; on R^d this is exactly the natural (smoothing) spline, and on a great circle or a one-parameter
+rotation it is exactly the 1-D spline in the angle. Cost O(n).
+"""
+
+import numpy as np
+
+from . import hermite
+from .bezier import EVALUATIONS, bernstein, casteljau, casteljau_jvp, weighted_mean
+from .manifold import ManifoldError
+
+#: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
+BLOCK = 2048
+
+
+class BezierSpline:
+    """A C¹ piecewise-cubic Bézier spline on a manifold, parametrized by real time.
+
+    times: (n,) knots; control_points: (n-1, 4, d), segment i is (p_i, b_i+, b_{i+1}-, p_{i+1}).
+    Call it with times in [times[0], times[-1]]: scalar -> (d,), array (k,) -> (k, d).
+    evaluation: "casteljau" (geodesic De Casteljau), "karcher" (Bernstein-weighted Karcher mean; same endpoints
+    and endpoint velocities, hence also C¹) or "blended" (the blend of the two tangent-space cubics at the
+    segment's ends with weight 3s² - 2s³, JMIV 2019; exactly C¹)."""
+
+    def __init__(self, manifold, times, control_points, *, evaluation="casteljau"):
+        if evaluation not in EVALUATIONS:
+            raise ValueError(f"evaluation must be one of {EVALUATIONS}, got {evaluation!r}")
+        self.manifold = manifold
+        self.times = np.asarray(times, dtype=float)
+        self.control_points = np.asarray(control_points, dtype=float)
+        self.evaluation = evaluation
+        self._spacing = np.diff(self.times)
+        self._level_one = manifold.geodesic_prepare(self.control_points[:, :-1], self.control_points[:, 1:])
+        self._tangent_cubics = None
+
+    def __repr__(self):
+        return (
+            f"BezierSpline({self.manifold!r}, {len(self.times)} knots on [{self.times[0]:g}, {self.times[-1]:g}], "
+            f"evaluation={self.evaluation!r})"
+        )
+
+    # --- evaluation ----------------------------------------------------------------------------------------------
+    def __call__(self, t):
+        return self._evaluate(t, derivative=False)
+
+    def derivative(self, t):
+        """Velocity in real time: d/dt spline(t), in ambient coordinates (same shape as spline(t))."""
+        return self._evaluate(t, derivative=True)
+
+    def _evaluate(self, t, derivative):
+        t = np.asarray(t, dtype=float)
+        flat = t.reshape(-1)
+        if not np.isfinite(flat).all():
+            raise ValueError("spline: evaluation times must be finite")
+        if flat.size and (flat.min() < self.times[0] or flat.max() > self.times[-1]):
+            raise ValueError(
+                f"spline: evaluation times must lie in [{self.times[0]:g}, {self.times[-1]:g}], "
+                f"got [{flat.min():g}, {flat.max():g}]"
+            )
+        out = np.empty((flat.size, self.manifold.point_dim))
+        for start in range(0, flat.size, BLOCK):
+            block = slice(start, start + BLOCK)
+            out[block] = self._evaluate_block(flat[block], derivative)
+        return out.reshape(t.shape + (self.manifold.point_dim,))
+
+    def _locate(self, t):
+        segment = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self._spacing) - 1)
+        return segment, (t - self.times[segment]) / self._spacing[segment]
+
+    def _evaluate_block(self, t, derivative):
+        M = self.manifold
+        segment, s = self._locate(t)
+        ds = 1.0 / self._spacing[segment]
+        cps = self.control_points[segment]
+        if self.evaluation == "blended":
+            return self._blended(segment, s, ds, derivative)
+        if derivative:
+            if self.evaluation == "casteljau":
+                return casteljau_jvp(M, cps, s, ds)[1]
+            x = self._evaluate_block(t, derivative=False)
+            return M.mean_velocity(x, cps, bernstein(3, s), bernstein(3, s, order=1) * ds[:, None])
+        x = casteljau(M, tuple(a[segment] for a in self._level_one), s)
+        if self.evaluation == "karcher":
+            x = weighted_mean(M, cps, bernstein(3, s), x)
+        return x
+
+    def _blended(self, segment, s, ds, derivative):
+        M = self.manifold
+        if self._tangent_cubics is None:
+            cps = self.control_points
+            # Each segment's control points seen from its left node and from its right node.
+            self._tangent_cubics = (M.log(cps[:, :1], cps), M.log(cps[:, 3:], cps))
+        left_cubic, right_cubic = (c[segment] for c in self._tangent_cubics)
+        weights = bernstein(3, s)
+        v_left = np.einsum("nk,nkd->nd", weights, left_cubic)
+        v_right = np.einsum("nk,nkd->nd", weights, right_cubic)
+        left_node = self.control_points[segment, 0]
+        right_node = self.control_points[segment, 3]
+        blend = s * s * (3.0 - 2.0 * s)
+        if not derivative:
+            return M.geodesic(M.exp(left_node, v_left), M.exp(right_node, v_right), blend)
+        dweights = bernstein(3, s, order=1) * ds[:, None]
+        left, d_left = M.exp_jvp(left_node, v_left, np.einsum("nk,nkd->nd", dweights, left_cubic))
+        right, d_right = M.exp_jvp(right_node, v_right, np.einsum("nk,nkd->nd", dweights, right_cubic))
+        return M.geodesic_jvp(left, d_left, right, d_right, blend, 6.0 * s * (1.0 - s) * ds)[1]
+
+
+# --- construction ------------------------------------------------------------------------------------------------
+def interpolate(manifold, points, times=None, *, evaluation="casteljau"):
+    """The C¹ cubic spline through `points` (n, d) at `times` (n,) (default 0..n-1) minimizing mean square
+    acceleration on R^d: the natural cubic spline there, its development-based counterpart on a manifold."""
+    points, times = _check_data(manifold, points, times)
+    frames, delta = _develop(manifold, points)
+    slopes = hermite.natural_slopes(delta, np.diff(times))
+    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation)
+
+
+def fit(manifold, points, times=None, *, lam, evaluation="casteljau"):
+    """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) on R^d
+    (there it equals scipy.interpolate.make_smoothing_spline(times, points, lam=lam)); lam = 0 interpolates."""
+    lam = float(lam)
+    if not np.isfinite(lam) or lam < 0.0:
+        raise ValueError(f"fit: lam must be finite and >= 0, got {lam!r}")
+    if lam == 0.0:
+        return interpolate(manifold, points, times, evaluation=evaluation)
+    points, times = _check_data(manifold, points, times)
+    frames, delta = _develop(manifold, points)
+    offsets, slopes = hermite.smoothing_offsets_and_slopes(delta, np.diff(times), lam)
+    nodes = manifold.exp(points, _undevelop(frames, offsets))
+    velocities = manifold.transport(points, nodes, _undevelop(frames, slopes))
+    return _from_velocities(manifold, times, manifold.canonical(nodes), velocities, evaluation)
+
+
+def _check_data(manifold, points, times):
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2:
+        raise ManifoldError(f"points: expected shape (n, {manifold.point_dim}), got {points.shape}")
+    n = len(points)
+    if n < 2:
+        raise ManifoldError(f"points: need at least 2 points, got {n}")
+    points = manifold.canonical(manifold.check_points(points, "points"))
+    if times is None:
+        times = np.arange(n, dtype=float)
+    times = np.asarray(times, dtype=float)
+    if times.shape != (n,):
+        raise ValueError(f"times: expected shape ({n},) to match the points, got {times.shape}")
+    if not np.isfinite(times).all():
+        raise ValueError(f"times: non-finite value at index {int(np.argmin(np.isfinite(times)))}")
+    step = np.diff(times)
+    if (step <= 0.0).any():
+        i = int(np.argmax(step <= 0.0))
+        raise ValueError(f"times: must be strictly increasing, but times[{i + 1}] = {times[i + 1]!r} <= "
+                         f"times[{i}] = {times[i]!r}")
+    manifold.check_unique_geodesics(points[:-1], points[1:], "points")
+    return points, times
+
+
+def _develop(manifold, points):
+    """Frames Q_j: T_{d_j} → T_{d_0} (parallel transport back along the broken geodesic, (n, T, T) orthogonal;
+    None on a flat space) and the developed differences Q_j log_{d_j} d_{j+1} (n-1, T)."""
+    logs = manifold.log(points[:-1], points[1:])
+    if manifold.is_flat:
+        return None, logs
+    steps = manifold.transport_matrix(points[1:], points[:-1])  # T_{d_{j+1}} → T_{d_j}
+    frames = np.empty((len(points),) + steps.shape[1:])
+    frames[0] = np.eye(steps.shape[-1])
+    frames[1:] = _prefix_products(steps)
+    return frames, np.einsum("nij,nj->ni", frames[:-1], logs)
+
+
+def _undevelop(frames, vectors):
+    """Q_j^T v_j: developed vectors back into their own tangent spaces."""
+    if frames is None:
+        return vectors
+    return np.einsum("nji,nj->ni", frames, vectors)
+
+
+def _prefix_products(matrices):
+    """A_0, A_0 A_1, A_0 A_1 A_2, ... by recursive doubling: log2(n) vectorized matrix products."""
+    out = np.array(matrices, dtype=float)
+    step = 1
+    while step < len(out):
+        out[step:] = out[:-step] @ out[step:]
+        step *= 2
+    return out
+
+
+def _from_velocities(manifold, times, nodes, velocities, evaluation):
+    """Control points of the velocity form: b_i+ = exp_{p_i}(Δ_i v_i / 3), b_{i+1}- = exp_{p_{i+1}}(-Δ_i v_{i+1} / 3)."""
+    third = (np.diff(times) / 3.0)[:, None]
+    b_plus = manifold.exp(nodes[:-1], third * velocities[:-1])
+    b_minus = manifold.exp(nodes[1:], -third * velocities[1:])
+    control_points = np.stack((nodes[:-1], b_plus, b_minus, nodes[1:]), axis=1)
+    legs = manifold.dist(control_points[:, :-1], control_points[:, 1:])
+    too_far = legs >= manifold.injectivity_radius * (1.0 - 1e-6)
+    if too_far.any():
+        i = int(np.argwhere(too_far)[0, 0])
+        raise ManifoldError(
+            f"segment {i} (times {times[i]:g} to {times[i + 1]:g}): its control points are too far apart for a "
+            "unique geodesic; the data move too much between these points, add points in between"
+        )
+    return BezierSpline(manifold, times, control_points, evaluation=evaluation)
