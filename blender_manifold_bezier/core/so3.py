@@ -47,7 +47,7 @@ class SO3(Manifold):
         return sg.dist(p, q) * 2.0
 
     def geodesic(self, p, q, t):
-        return sg.slerp(p, _aligned(p, q)[0], np.asarray(t, dtype=float))
+        return sg.slerp(p, q, np.asarray(t, dtype=float), nearest_sign=True)
 
     def geodesic_prepare(self, p, q):
         return (p,) + sg.great_circle(p, _aligned(p, q)[0])

@@ -38,7 +38,7 @@ def great_circle(p, q):
     Where q = p, u = 0 (every formula below then reduces to its limit)."""
     c = dot(p, q)
     w = q - c[..., None] * p
-    n = np.linalg.norm(w, axis=-1)
+    n = np.sqrt(dot(w, w))
     theta = np.arctan2(n, c)
     u = w / np.where(n > 0.0, n, 1.0)[..., None]
     return u, theta
@@ -47,7 +47,9 @@ def great_circle(p, q):
 def along(p, u, theta, t):
     """The point at fraction t of the great-circle arc (p, u, θ) from `great_circle`."""
     a = t * theta
-    return np.cos(a)[..., None] * p + np.sin(a)[..., None] * u
+    x = np.cos(a)[..., None] * p
+    x += np.sin(a)[..., None] * u
+    return x
 
 
 def log(p, q):
@@ -60,9 +62,22 @@ def dist(p, q):
     return 2.0 * np.arctan2(np.linalg.norm(p - q, axis=-1), np.linalg.norm(p + q, axis=-1))
 
 
-def slerp(p, q, t):
-    u, theta = great_circle(p, q)
-    return along(p, u, theta, t)
+def slerp(p, q, t, nearest_sign=False):
+    """γ(p, q; t). With nearest_sign, q and -q are the same point (S³ as the double cover of SO(3)) and the arc
+    goes to the representative nearer p; the sign is folded into one scalar factor, not into a copy of q."""
+    c = dot(p, q)
+    w = q - c[..., None] * p  # the part of q normal to p (of -q: -w)
+    n = np.sqrt(dot(w, w))
+    if nearest_sign:
+        sign = np.where(c < 0.0, -1.0, 1.0)
+        c = np.abs(c)
+    a = t * np.arctan2(n, c)
+    factor = np.sin(a) / np.where(n > 0.0, n, 1.0)
+    if nearest_sign:
+        factor *= sign
+    x = np.cos(a)[..., None] * p
+    x += factor[..., None] * w
+    return x
 
 
 def _sin_ratio(a, theta):

@@ -37,7 +37,7 @@ class BezierSpline:
         self.control_points = np.asarray(control_points, dtype=float)
         self.evaluation = evaluation
         self._spacing = np.diff(self.times)
-        self._level_one = manifold.geodesic_prepare(self.control_points[:, :-1], self.control_points[:, 1:])
+        self._level_one = _Packed(manifold.geodesic_prepare(self.control_points[:, :-1], self.control_points[:, 1:]))
         self._tangent_cubics = None
 
     def __repr__(self):
@@ -78,18 +78,18 @@ class BezierSpline:
         M = self.manifold
         segment, s = self._locate(t)
         ds = 1.0 / self._spacing[segment]
-        cps = self.control_points[segment]
         if self.evaluation == "blended":
             return self._blended(segment, s, ds, derivative)
+        x = casteljau(M, self._level_one.take(segment), s) if not derivative else None
+        if self.evaluation == "casteljau" and not derivative:
+            return x
+        cps = self.control_points[segment]
         if derivative:
             if self.evaluation == "casteljau":
                 return casteljau_jvp(M, cps, s, ds)[1]
             x = self._evaluate_block(t, derivative=False)
             return M.mean_velocity(x, cps, bernstein(3, s), bernstein(3, s, order=1) * ds[:, None])
-        x = casteljau(M, tuple(a[segment] for a in self._level_one), s)
-        if self.evaluation == "karcher":
-            x = weighted_mean(M, cps, bernstein(3, s), x)
-        return x
+        return weighted_mean(M, cps, bernstein(3, s), x)
 
     def _blended(self, segment, s, ds, derivative):
         M = self.manifold
@@ -110,6 +110,20 @@ class BezierSpline:
         left, d_left = M.exp_jvp(left_node, v_left, np.einsum("nk,nkd->nd", dweights, left_cubic))
         right, d_right = M.exp_jvp(right_node, v_right, np.einsum("nk,nkd->nd", dweights, right_cubic))
         return M.geodesic_jvp(left, d_left, right, d_right, blend, 6.0 * s * (1.0 - s) * ds)[1]
+
+
+class _Packed:
+    """Per-segment arrays packed side by side, so that one gather fetches all of a sample's segment data."""
+
+    def __init__(self, arrays):
+        self._shapes = [a.shape[1:] for a in arrays]
+        self._sizes = np.cumsum([int(np.prod(shape)) for shape in self._shapes])[:-1]
+        self._data = np.concatenate([a.reshape(len(a), -1) for a in arrays], axis=1)
+
+    def take(self, index):
+        rows = np.take(self._data, index, axis=0)
+        return tuple(part.reshape((len(index),) + shape)
+                     for part, shape in zip(np.split(rows, self._sizes, axis=1), self._shapes))
 
 
 # --- construction ------------------------------------------------------------------------------------------------

@@ -1,0 +1,119 @@
+"""Benchmark of the SO(3) curve core against baselines measured in the same process.
+
+    .venv/bpy-5.0/bin/python scripts/bench_core.py [--quick]
+
+Keys at non-uniform times, n = 10 … 100 000. Prints fit time, evaluation time for 10⁵ and 10⁶ samples, and ratios
+against (a) a bare vectorized slerp of the same number of pairs, times 6 (the cost floor of one cubic De Casteljau
+sample), and (b) scipy.spatial.transform.RotationSpline on the same keys and samples; and both splines' mean square
+angular acceleration (central differences on SO(3)). Timings are the best of several repeats.
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, RotationSpline
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from blender_manifold_bezier.core import SO3, interpolate  # noqa: E402
+from blender_manifold_bezier.core import quaternion as quat  # noqa: E402
+
+
+def best_time(fn, repeats):
+    return best_times([fn], repeats)[0]
+
+
+def best_times(fns, repeats):
+    """Best wall time of each function, the functions run interleaved so that machine noise hits all alike."""
+    best = [np.inf] * len(fns)
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            start = time.perf_counter()
+            fn()
+            best[i] = min(best[i], time.perf_counter() - start)
+    return best
+
+
+def bare_slerp(a, b, t):
+    """The textbook vectorized slerp: the baseline floor (sign alignment included, as any SO(3) slerp needs)."""
+    c = np.einsum("ij,ij->i", a, b)
+    b = np.where(c[:, None] < 0.0, -b, b)
+    c = np.abs(c)
+    theta = np.arccos(np.clip(c, -1.0, 1.0))
+    s = np.sin(theta)
+    s = np.where(s < 1e-12, 1.0, s)
+    wa = np.sin((1.0 - t) * theta) / s
+    wb = np.sin(t * theta) / s
+    return wa[:, None] * a + wb[:, None] * b
+
+
+def random_keys(n, rng):
+    times = np.cumsum(rng.uniform(0.5, 1.5, n))
+    steps = rng.normal(scale=0.25, size=(n, 3))
+    return times, quat.from_rotvec(np.cumsum(steps, axis=0))
+
+
+def mean_square_angular_acceleration(q, h):
+    M = SO3()
+    acc = (M.log(q[1:-1], q[2:]) + M.log(q[1:-1], q[:-2])) / (h * h)
+    return float(np.mean(np.sum(acc * acc, axis=-1)))
+
+
+def scipy_quat(q):
+    return Rotation.from_quat(q[:, [1, 2, 3, 0]])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller sizes and fewer repeats (smoke run)")
+    args = parser.parse_args()
+    repeats = 2 if args.quick else 5
+    rng = np.random.default_rng(0)
+    sizes = [10, 100, 1000, 10_000] + ([] if args.quick else [100_000])
+    sample_counts = [10**5] + ([] if args.quick else [10**6])
+
+    print("SO(3) Bézier core benchmark (best of %d)" % repeats)
+    print(f"{'keys':>8} {'fit s':>10} {'RotSpline fit s':>16}")
+    fit_times = {}
+    for n in sizes:
+        times, q = random_keys(n, rng)
+        fit_times[n] = best_time(lambda: interpolate(SO3(), q, times), repeats)
+        scipy_fit = best_time(lambda: RotationSpline(times, scipy_quat(q)), repeats)
+        print(f"{n:>8} {fit_times[n]:>10.4f} {scipy_fit:>16.4f}")
+    if 100_000 in fit_times:
+        print(f"fit time ratio 100000 / 10000 keys: {fit_times[100_000] / fit_times[10_000]:.2f} (target <= 12)")
+
+    n = 10_000
+    times, q = random_keys(n, rng)
+    spline = interpolate(SO3(), q, times)
+    reference = RotationSpline(times, scipy_quat(q))
+    print(f"\nevaluation, {n} keys")
+    print(f"{'samples':>8} {'casteljau s':>12} {'6 slerps s':>11} {'ratio':>6} {'RotSpline s':>12} "
+          f"{'ours fit+eval / RotSpline fit+eval':>36}")
+    for m in sample_counts:
+        t = np.sort(rng.uniform(times[0], times[-1], m))
+        a, b = quat.from_rotvec(rng.normal(size=(m, 3))), quat.from_rotvec(rng.normal(size=(m, 3)))
+        s = rng.uniform(size=m)
+        slerp_time, ours, theirs = best_times([lambda: bare_slerp(a, b, s), lambda: spline(t), lambda: reference(t)],
+                                              repeats)
+        floor = 6.0 * slerp_time
+        ours_total = fit_times[n] + ours
+        theirs_total = best_time(lambda: RotationSpline(times, scipy_quat(q))(t), max(1, repeats // 2))
+        print(f"{m:>8} {ours:>12.4f} {floor:>11.4f} {ours / floor:>6.2f} {theirs:>12.4f} "
+              f"{ours_total / theirs_total:>36.2f}")
+    print("targets: casteljau / 6 slerps <= 1.0; ours fit+eval / RotationSpline fit+eval < 1")
+
+    # Mean square angular acceleration of the two interpolants of the same keys, on a fine uniform grid.
+    h = 0.01
+    t = np.arange(times[0], times[-1], h)
+    ours = mean_square_angular_acceleration(spline(t), h)
+    theirs = mean_square_angular_acceleration(reference(t).as_quat()[:, [3, 0, 1, 2]], h)
+    print(f"\nmean square angular acceleration (rad²/s⁴), {n} keys, h = {h}: ours {ours:.6g}, "
+          f"RotationSpline {theirs:.6g}, ratio {ours / theirs:.4f} (target <= 1)")
+
+
+if __name__ == "__main__":
+    main()
