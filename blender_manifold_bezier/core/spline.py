@@ -196,14 +196,28 @@ def _undevelop(frames, vectors):
     return np.einsum("nji,nj->ni", frames, vectors)
 
 
-def _prefix_products(matrices):
-    """A_0, A_0 A_1, A_0 A_1 A_2, ... by recursive doubling: log2(n) vectorized matrix products."""
+def _prefix_products(matrices, chunk=16):
+    """A_0, A_0 A_1, A_0 A_1 A_2, ... in O(n) work: recursive doubling inside chunks, then each chunk multiplied
+    by the product of all chunks before it (computed the same way, recursively)."""
     out = np.array(matrices, dtype=float)
+    n, k = len(out), out.shape[-1]
+    if n <= chunk:
+        step = 1
+        while step < n:
+            out[step:] = out[:-step] @ out[step:]
+            step *= 2
+        return out
+    padding = (-n) % chunk
+    if padding:
+        out = np.concatenate((out, np.broadcast_to(np.eye(k), (padding, k, k))))
+    chunks = out.reshape(-1, chunk, k, k)
     step = 1
-    while step < len(out):
-        out[step:] = out[:-step] @ out[step:]
+    while step < chunk:
+        chunks[:, step:] = chunks[:, :-step] @ chunks[:, step:]
         step *= 2
-    return out
+    before = _prefix_products(chunks[:-1, -1], chunk)  # product of all chunks up to and including chunk c
+    chunks[1:] = before[:, None] @ chunks[1:]
+    return chunks.reshape(-1, k, k)[:n]
 
 
 def _from_velocities(manifold, times, nodes, velocities, evaluation):
