@@ -1,0 +1,27 @@
+"""Manifold Bézier: C¹ piecewise-cubic Bézier splines on manifolds (S², SO(3), R^d), for Blender.
+
+The pure-numpy core lives in :mod:`.core` and never needs Blender, so ``import blender_manifold_bezier`` (or
+``from blender_manifold_bezier.core import interpolate``) works with plain numpy. Blender's ``bpy`` is imported only
+inside :func:`register` / :func:`unregister`, by the Blender-layer submodules listed in ``_BLENDER_MODULES``.
+
+Inside Blender this package is installed as ``bl_ext.<repo>.manifold_bezier``; all imports here are relative.
+"""
+
+import importlib
+
+# Submodules of the Blender layer, in registration order. Each one exposes register() and unregister().
+_BLENDER_MODULES = ()
+
+
+def _modules():
+    return [importlib.import_module(f".{name}", __package__) for name in _BLENDER_MODULES]
+
+
+def register():
+    for module in _modules():
+        module.register()
+
+
+def unregister():
+    for module in reversed(_modules()):
+        module.unregister()

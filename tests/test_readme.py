@@ -1,0 +1,28 @@
+"""The README's code examples run (numpy only)."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _python_blocks(section):
+    text = README.read_text(encoding="utf-8")
+    match = re.search(rf"^## {re.escape(section)}\n(.*?)(?=^## |\Z)", text, flags=re.S | re.M)
+    assert match, f"README has no section {section!r}"
+    return re.findall(r"```python\n(.*?)```", match.group(1), flags=re.S)
+
+
+def test_core_library_example_runs():
+    (block,) = _python_blocks("Core library")
+    namespace = {}
+    exec(compile(block, "README.md (Core library)", "exec"), namespace)
+    spline, smooth = namespace["spline"], namespace["smooth"]
+    assert spline(1.25).shape == (3,)
+    assert np.isclose(np.linalg.norm(spline(1.25)), 1.0)
+    assert spline(np.linspace(0.0, 3.0, 7)).shape == (7, 3)
+    assert abs(np.dot(spline.derivative(1.25), spline(1.25))) < 1e-9  # tangent at the point
+    assert spline.control_points.shape == (3, 4, 3)
+    assert smooth(np.arange(0.0, 31.0)).shape == (31, 4)
