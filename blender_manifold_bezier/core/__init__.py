@@ -7,7 +7,8 @@ from .bezier import bezier, weighted_mean
 from .manifold import Euclidean, Manifold, ManifoldError
 from .sphere import Sphere
 from .so3 import SO3
-from .spline import BezierSpline, fit, interpolate
+from .smoothing import fit
+from .spline import BezierSpline, interpolate
 
 __all__ = [
     "BezierSpline",

@@ -24,10 +24,10 @@ def solve_block_tridiagonal(lower, diag, upper, rhs):
 def _reduce(lower, diag, upper, rhs):
     n = len(diag)
     if n == 1:
-        return np.linalg.solve(diag, rhs)
+        return _inverse(diag) @ rhs
     # Eliminate the odd unknowns: each odd row gives x_odd in terms of its even neighbours.
     odd = slice(1, None, 2)
-    inv_odd = np.linalg.inv(diag[odd])
+    inv_odd = _inverse(diag[odd])
     n_odd = len(inv_odd)
     # Even row j sees odd rows j-1 (for j >= 2... i.e. all even j > 0) and j+1 (for j + 1 < n).
     even_lo = lower[0::2]
@@ -58,3 +58,26 @@ def _reduce(lower, diag, upper, rhs):
     x[0::2] = x_even
     x[odd] = x_odd
     return x
+
+
+def _inverse(blocks):
+    """Inverses of (m, b, b) blocks; for b <= 2 in closed form (numpy's batched inv is slow on tiny blocks), the
+    2 × 2 one by LU with partial pivoting, which keeps LAPACK's accuracy on the ill-conditioned blocks of strong
+    smoothing (Cramer's rule loses a digit there)."""
+    b = blocks.shape[-1]
+    if b == 1:
+        return 1.0 / blocks
+    if b > 2:
+        return np.linalg.inv(blocks)
+    a, c, d, e = blocks[:, 0, 0], blocks[:, 0, 1], blocks[:, 1, 0], blocks[:, 1, 1]
+    swap = np.abs(d) > np.abs(a)
+    a, c, d, e = np.where(swap, d, a), np.where(swap, e, c), np.where(swap, a, d), np.where(swap, c, e)
+    factor = d / a
+    schur = e - factor * c
+    inverse = np.empty_like(blocks)
+    inverse[:, 0, 0] = (1.0 + c * factor / schur) / a
+    inverse[:, 0, 1] = -c / (a * schur)
+    inverse[:, 1, 0] = -factor / schur
+    inverse[:, 1, 1] = 1.0 / schur
+    # The inverse of the row-swapped matrix, with its columns swapped back.
+    return np.where(swap[:, None, None], inverse[:, :, ::-1], inverse)

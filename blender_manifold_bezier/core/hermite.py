@@ -53,10 +53,21 @@ def smoothing_offsets_and_slopes(delta, h, lam):
 
     Returns the offsets e = p - d (n+1, k) and the slopes m (n+1, k)."""
     delta = np.asarray(delta, dtype=float)
+    stiffness, system = _smoothing_system(h, lam)
+    # The segment sees p_{i+1} - p_i = δ_i + e_{i+1} - e_i: δ_i enters like an offset of node i+1.
+    rhs = np.zeros((len(stiffness) + 1, 2, delta.shape[1]))
+    rhs[:-1] -= stiffness[:, :2, 2, None] * delta[:, None, :]
+    rhs[1:] -= stiffness[:, 2:, 2, None] * delta[:, None, :]
+    x = solve_block_tridiagonal(*system, rhs)
+    return x[:, 0], x[:, 1]
+
+
+def _smoothing_system(h, lam):
+    """lam·K_i per segment and the block-tridiagonal normal matrix I_e + lam ΣK_i on node unknowns (e_j, m_j)."""
     h = np.asarray(h, dtype=float)
     n = len(h)
     k = lam * segment_stiffness(h)  # (n, 4, 4)
-    # Node j's unknowns are (e_j, m_j); segment i couples node i (rows 0:2) and node i+1 (rows 2:4).
+    # Segment i couples node i (rows 0:2) and node i+1 (rows 2:4).
     diag = np.zeros((n + 1, 2, 2))
     diag[:, 0, 0] = 1.0
     diag[:-1] += k[:, :2, :2]
@@ -65,9 +76,4 @@ def smoothing_offsets_and_slopes(delta, h, lam):
     lower = np.zeros((n + 1, 2, 2))
     upper[:-1] = k[:, :2, 2:]
     lower[1:] = k[:, 2:, :2]
-    # The segment sees p_{i+1} - p_i = δ_i + e_{i+1} - e_i: δ_i enters like an offset of node i+1.
-    rhs = np.zeros((n + 1, 2, delta.shape[1]))
-    rhs[:-1] -= k[:, :2, 2, None] * delta[:, None, :]
-    rhs[1:] -= k[:, 2:, 2, None] * delta[:, None, :]
-    x = solve_block_tridiagonal(lower, diag, upper, rhs)
-    return x[:, 0], x[:, 1]
+    return k, (lower, diag, upper)

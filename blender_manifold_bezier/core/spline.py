@@ -136,22 +136,6 @@ def interpolate(manifold, points, times=None, *, evaluation="casteljau"):
     return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation)
 
 
-def fit(manifold, points, times=None, *, lam, evaluation="casteljau"):
-    """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) on R^d
-    (there it equals scipy.interpolate.make_smoothing_spline(times, points, lam=lam)); lam = 0 interpolates."""
-    lam = float(lam)
-    if not np.isfinite(lam) or lam < 0.0:
-        raise ValueError(f"fit: lam must be finite and >= 0, got {lam!r}")
-    if lam == 0.0:
-        return interpolate(manifold, points, times, evaluation=evaluation)
-    points, times = _check_data(manifold, points, times)
-    frames, delta = _develop(manifold, points)
-    offsets, slopes = hermite.smoothing_offsets_and_slopes(delta, np.diff(times), lam)
-    nodes = manifold.exp(points, _undevelop(frames, offsets))
-    velocities = manifold.transport(points, nodes, _undevelop(frames, slopes))
-    return _from_velocities(manifold, times, manifold.canonical(nodes), velocities, evaluation)
-
-
 def _check_data(manifold, points, times):
     points = np.asarray(points, dtype=float)
     if points.ndim != 2:
@@ -186,7 +170,14 @@ def _develop(manifold, points):
     frames = np.empty((len(points),) + steps.shape[1:])
     frames[0] = np.eye(steps.shape[-1])
     frames[1:] = _prefix_products(steps)
-    return frames, np.einsum("nij,nj->ni", frames[:-1], logs)
+    return frames, _develop_vectors(frames[:-1], logs)
+
+
+def _develop_vectors(frames, vectors):
+    """Q_j v_j: tangent vectors at the nodes into the developed frame."""
+    if frames is None:
+        return vectors
+    return np.einsum("nij,nj->ni", frames, vectors)
 
 
 def _undevelop(frames, vectors):
@@ -223,10 +214,19 @@ def _prefix_products(matrices, chunk=16):
 def _from_velocities(manifold, times, nodes, velocities, evaluation):
     """Control points of the velocity form: b_i+ = exp_{p_i}(Δ_i v_i / 3), b_{i+1}- = exp_{p_{i+1}}(-Δ_i v_{i+1} / 3)."""
     third = (np.diff(times) / 3.0)[:, None]
-    b_plus = manifold.exp(nodes[:-1], third * velocities[:-1])
-    b_minus = manifold.exp(nodes[1:], -third * velocities[1:])
+    out_leg, in_leg = third * velocities[:-1], -third * velocities[1:]
+    b_plus = manifold.exp(nodes[:-1], out_leg)
+    b_minus = manifold.exp(nodes[1:], in_leg)
     control_points = np.stack((nodes[:-1], b_plus, b_minus, nodes[1:]), axis=1)
-    legs = manifold.dist(control_points[:, :-1], control_points[:, 1:])
+    # The outer legs are measured before exp (past the injectivity radius exp would wrap them silently).
+    legs = np.stack(
+        (
+            np.linalg.norm(out_leg, axis=-1),
+            manifold.dist(b_plus, b_minus),
+            np.linalg.norm(in_leg, axis=-1),
+        ),
+        axis=1,
+    )
     too_far = legs >= manifold.injectivity_radius * (1.0 - 1e-6)
     if too_far.any():
         i = int(np.argwhere(too_far)[0, 0])

@@ -1,0 +1,560 @@
+"""Bézier surfaces on a manifold and C¹ composite surfaces on an M×N grid (MATH.md §4; founding paper §2, eq. (4),
+(5)), written once against `Manifold`, vectorized over samples.
+
+One patch has a (k+1)×(l+1) grid of control points b_rs and parameters (t1, t2) ∈ [0, 1]². Three generalizations
+of the Euclidean tensor-product Bézier patch (Absil, Gousenbourger, Striewski, Wirth, SIIMS 2016), all equal to it
+on R^d and all interpolating the four corner control points:
+
+- ``"karcher"`` (averaging, eq. (4)): β = argmin_x Σ_rs B_r(t1) B_s(t2) d²(x, b_rs), the Karcher mean with product
+  Bernstein weights;
+- ``"tensor"`` (tensorization, a one-parameter family of curves): c_s = De Casteljau in t1 of column s, then
+  De Casteljau in t2 of the c_s (it depends on the order: t1 first);
+- ``"casteljau"`` (2-D geodesic De Casteljau): at each of the levels every 2×2 block of points is replaced by its
+  Karcher mean with the bilinear weights (1−t1)(1−t2), t1(1−t2), (1−t1)t2, t1 t2.
+
+The composite surface on an m×n grid of data p_ij at the integer nodes (i, j) has (m−1)(n−1) bicubic patches and a
+(3m−2)×(3n−2) grid of control points with b_{3i,3j} = p_ij; patch (i, j) covers [i, i+1]×[j, j+1].
+
+**Which forms are C¹.** With plain patches the composite surface is only C⁰ on a curved manifold, whatever the
+control points: the Euclidean C¹ condition (interface control points at the midpoints of their neighbours) does not
+make manifold patches meet with a common derivative. The *modified* patches of eq. (5) are C¹ across every interior
+patch border on any manifold and for any control points: on each interior side the interface control points are
+dropped, the index set is {−1, 1, 2, 4} (−1 and 4 being the last inner points of the neighbouring patches), and
+
+    w_{−1} = B_0/2,  w_1 = B_1 + B_0/2,  w_2 = B_2 + B_3/2,  w_4 = B_3/2
+
+(on the outer boundary of the grid the true points keep their Bernstein weights). At a border both patches then
+see the same points with the same weights *and* the same weight derivatives, hence the same value and derivative.
+
+- ``evaluation="karcher"`` (default): the Karcher mean with the product weights w_r(t1) w_s(t2) — **C¹**.
+- ``evaluation="tensor"``: before every 1-D De Casteljau (in t1 along the columns, then in t2 along the
+  intermediate curves) the dropped end point is replaced by the geodesic midpoint of its two neighbours — **C¹**.
+- ``evaluation="casteljau"``: the 2-D De Casteljau has no C¹ variant; the composite surface uses plain patches and
+  is **C⁰ only** (C¹ on R^d, where it equals the others).
+
+``BezierSurface(..., c1=False)`` gives the plain (C⁰) composite for "karcher" and "tensor" too, for comparison.
+
+The control points come from three tangent vectors per node (`surface_control`): the 3×3 block around p_ij is
+built so that each form interpolates p_ij exactly — for "karcher" b_{3i+a,3j+b} = exp_{p_ij}(aX + bY + abZ) (p_ij is
+then the Karcher mean of the 4 diagonal neighbours and the midpoint of the edge ones), for "tensor" the block is a
+geodesic grid: m_b = exp_{p_ij}(bY), b_{3i+a,3j+b} = exp_{m_b}(a·P_{p_ij→m_b}(X + bZ)), so the midpoints of the
+midpoints are p_ij.
+"""
+
+import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .bezier import casteljau
+from .manifold import ManifoldError
+from .surface_control import bending_energy, natural_node_vectors, optimal_node_vectors
+
+EVALUATIONS = ("karcher", "tensor", "casteljau")
+CONTROLS = ("natural", "optimal")
+
+#: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
+BLOCK = 2048
+KARCHER_TOL = 1e-13
+KARCHER_MAX_ITER = 60
+#: worker threads for large evaluations (blocks of samples are independent); None: one per CPU, at most 8.
+THREADS = None
+
+
+# --- weights and means -------------------------------------------------------------------------------------------
+def _cubic_bernstein(t):
+    """B_0..B_3 at t (N,) as (N, 4)."""
+    r = 1.0 - t
+    return np.stack((r * r * r, 3.0 * t * r * r, 3.0 * t * t * r, t * t * t), axis=-1)
+
+
+def _bernstein(degree, t):
+    if degree == 3:
+        return _cubic_bernstein(t)
+    from math import comb
+
+    k = np.arange(degree + 1)
+    coef = np.array([comb(degree, int(i)) for i in k], dtype=float)
+    t = t[:, None]
+    return coef * t**k * (1.0 - t) ** (degree - k)
+
+
+def c1_weights(t, low_interior, high_interior):
+    """The weights of eq. (5) on the index set {−1, 1, 2, 4} where a side is an interior patch border (boolean
+    arrays broadcasting against t), the Bernstein weights of {0, 1, 2, 3} where it is not; (N, 4)."""
+    w = _cubic_bernstein(t)
+    half0, half3 = 0.5 * w[:, 0], 0.5 * w[:, 3]
+    low = np.broadcast_to(low_interior, t.shape)
+    high = np.broadcast_to(high_interior, t.shape)
+    w[:, 0] = np.where(low, half0, w[:, 0])
+    w[:, 1] = np.where(low, w[:, 1] + half0, w[:, 1])
+    w[:, 2] = np.where(high, w[:, 2] + half3, w[:, 2])
+    w[:, 3] = np.where(high, half3, w[:, 3])
+    return w
+
+
+def weighted_mean(manifold, points, weights, start, start_step=None):
+    """argmin_x Σ_k w_k d²(x, b_k) for points (N, K, d), weights (N, K) (non-negative, summing to 1), from start
+    (N, d). Riemannian gradient steps x ← exp_x(Σ w_k log_x b_k) (MATH.md §1b), which converge linearly; a sample
+    stops when its step is below KARCHER_TOL, or when the observed rate ρ = |step_k|/|step_{k−1}| < ½ predicts a
+    remaining error (≤ 2ρ|step_k|) below it. start_step (N,): the size of the gradient step that produced `start`,
+    if it was one (see `_chart_start`). On a flat space, the weighted average."""
+    if manifold.is_flat:
+        return np.einsum("nk,nkd->nd", weights, points)
+    x = np.array(start, dtype=float)
+    active = np.arange(len(x))
+    # The previous step sizes (inf: none yet, no rate to predict from).
+    previous = np.full(len(x), np.inf) if start_step is None else np.asarray(start_step, dtype=float)
+    for _ in range(KARCHER_MAX_ITER):
+        xa = x[active]
+        step = weighted_log_sum(manifold, xa, points, weights)
+        size = np.sqrt(np.einsum("nt,nt->n", step, step))
+        x[active] = manifold.exp(xa, step)
+        predicted = np.isfinite(previous) & (size < 0.5 * previous) & (2.0 * size * size <= KARCHER_TOL * previous)
+        keep = (size > KARCHER_TOL) & ~predicted
+        if not keep.any():
+            return x
+        if not keep.all():
+            active, points, weights, size = active[keep], points[keep], weights[keep], size[keep]
+        previous = size
+    warnings.warn(
+        f"surface: {len(active)} Karcher means did not converge in {KARCHER_MAX_ITER} iterations",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return x
+
+
+def weighted_log_sum(manifold, x, points, weights):
+    """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the Karcher
+    cost, the one primitive the means spend their time in. Uses `manifold.weighted_log_sum` when the manifold
+    provides a fused version of it."""
+    fused = getattr(manifold, "weighted_log_sum", None)
+    if fused is not None:
+        return fused(x, points, weights)
+    return np.einsum("nk,nkt->nt", weights, manifold.log(x[:, None, :], points))
+
+
+def _nearest_corner(t1, t2):
+    return (t1 > 0.5).astype(int), (t2 > 0.5).astype(int)
+
+
+def _chart_start(manifold, corner, logs, weights):
+    """A starting point for the Karcher mean: the weighted tangent average exp_c(Σ w_k log_c b_k) in the chart of a
+    corner c (N, d), logs (N, K, T) = log_c b_k — one gradient step from c. Returns it and the step size."""
+    step = np.einsum("nk,nkt->nt", weights, logs)
+    return manifold.exp(corner, step), np.sqrt(np.einsum("nt,nt->n", step, step))
+
+
+def _tensor(manifold, points, t1, t2, c1_flags=None, first_level=None):
+    """Tensorized De Casteljau: points (N, K1, K2, d), first in t1 along each column, then in t2.
+
+    c1_flags (low1, high1, low2, high2), booleans (N,): replace the first/last point by the geodesic midpoint of its
+    two neighbours (the modified construction). first_level: the prepared first level along t1, if precomputed
+    (then `points` is not used for the t1 curves)."""
+    M = manifold
+    if first_level is None:
+        columns = np.swapaxes(points, 1, 2)  # (N, K2, K1, d)
+        if c1_flags is not None:
+            columns = _midpoint_ends(M, columns, c1_flags[0], c1_flags[1])
+        first_level = M.geodesic_prepare(columns[:, :, :-1], columns[:, :, 1:])
+    k2 = first_level[0].shape[1]
+    curves = casteljau(M, first_level, np.broadcast_to(t1[:, None], (len(t1), k2)))  # (N, K2, d)
+    if c1_flags is not None:
+        curves = _midpoint_ends(M, curves, c1_flags[2], c1_flags[3])
+    if curves.shape[1] == 1:
+        return curves[:, 0]
+    return casteljau(M, M.geodesic_prepare(curves[:, :-1], curves[:, 1:]), t2)
+
+
+def _midpoint_ends(manifold, points, low, high):
+    """points (N, ..., K, d): where low, replace point 0 by mid(point 0, point 1); where high, point K−1 by
+    mid(point K−2, point K−1) (the points at index sets {−1, 1, ...} / {..., 2, 4})."""
+    if not (np.any(low) or np.any(high)):
+        return points
+    points = np.array(points)
+    shape = (len(low),) + (1,) * (points.ndim - 2)
+    if np.any(low):
+        mid = manifold.geodesic(points[..., 0, :], points[..., 1, :], 0.5)
+        points[..., 0, :] = np.where(np.reshape(low, shape), mid, points[..., 0, :])
+    if np.any(high):
+        mid = manifold.geodesic(points[..., -2, :], points[..., -1, :], 0.5)
+        points[..., -1, :] = np.where(np.reshape(high, shape), mid, points[..., -1, :])
+    return points
+
+
+def _casteljau_2d(manifold, points, t1, t2):
+    """2-D geodesic De Casteljau: points (N, K1, K2, d); bilinear Karcher means of 2×2 blocks, level by level (then
+    1-D De Casteljau in the remaining direction if the degrees differ)."""
+    M = manifold
+    n, d = len(t1), points.shape[-1]
+    s1, s2 = t1[:, None, None], t2[:, None, None]
+    while points.shape[1] > 1 and points.shape[2] > 1:
+        a, b = points[:, :-1, :-1], points[:, 1:, :-1]
+        c, e = points[:, :-1, 1:], points[:, 1:, 1:]
+        k1, k2 = a.shape[1:3]
+        weights = np.stack(
+            [np.broadcast_to(w, (n, k1, k2)) for w in ((1 - s1) * (1 - s2), s1 * (1 - s2), (1 - s1) * s2, s1 * s2)],
+            axis=-1,
+        ).reshape(-1, 4)
+        start = M.geodesic(M.geodesic(a, b, s1), M.geodesic(c, e, s1), s2)
+        block = np.stack((a, b, c, e), axis=-2).reshape(-1, 4, d)
+        points = weighted_mean(M, block, weights, start.reshape(-1, d)).reshape(n, k1, k2, d)
+    if points.shape[1] > 1:
+        line = points[:, :, 0]
+        return casteljau(M, M.geodesic_prepare(line[:, :-1], line[:, 1:]), t1)
+    if points.shape[2] > 1:
+        line = points[:, 0, :]
+        return casteljau(M, M.geodesic_prepare(line[:, :-1], line[:, 1:]), t2)
+    return points[:, 0, 0]
+
+
+# --- one patch ---------------------------------------------------------------------------------------------------
+def bezier_patch(manifold, control_points, t1, t2, *, evaluation="karcher"):
+    """One Bézier patch of any degrees on `manifold` (plain, as in MATH.md §4.1).
+
+    control_points: (k+1, l+1, d), k, l >= 1; t1, t2 in [0, 1] broadcasting against each other -> (..., d).
+    evaluation: "karcher" (averaging, eq. (4)), "tensor" (t1 first, then t2) or "casteljau" (2-D De Casteljau)."""
+    if evaluation not in EVALUATIONS:
+        raise ValueError(f"bezier_patch: evaluation must be one of {EVALUATIONS}, got {evaluation!r}")
+    M = manifold
+    cps = M.check_points(control_points, "control_points")
+    if cps.ndim != 3 or cps.shape[0] < 2 or cps.shape[1] < 2:
+        raise ManifoldError(
+            f"control_points: expected shape (k+1, l+1, {M.point_dim}) with k, l >= 1, got {cps.shape}"
+        )
+    cps[:, 0] = M.canonical(cps[:, 0])
+    cps = M.canonical(cps)
+    t1, t2 = np.broadcast_arrays(np.asarray(t1, dtype=float), np.asarray(t2, dtype=float))
+    for name, t in (("t1", t1), ("t2", t2)):
+        if not np.isfinite(t).all() or (t < 0.0).any() or (t > 1.0).any():
+            raise ValueError(f"bezier_patch: {name} must be finite and within [0, 1]")
+    shape = t1.shape
+    f1, f2 = t1.reshape(-1), t2.reshape(-1)
+    k1, k2 = cps.shape[:2]
+    corners = cps[[0, -1]][:, [0, -1]]  # (2, 2, d)
+    logs = M.log(corners[:, :, None, None], cps[None, None]).reshape(2, 2, k1 * k2, -1)
+    out = np.empty((f1.size, M.point_dim))
+    for start in range(0, f1.size, BLOCK):
+        s1, s2 = f1[start : start + BLOCK], f2[start : start + BLOCK]
+        n = len(s1)
+        points = np.broadcast_to(cps, (n,) + cps.shape)
+        if evaluation == "karcher":
+            w = (_bernstein(k1 - 1, s1)[:, :, None] * _bernstein(k2 - 1, s2)[:, None, :]).reshape(n, -1)
+            ci, cj = _nearest_corner(s1, s2)
+            x0, size0 = _chart_start(M, corners[ci, cj], logs[ci, cj], w)
+            value = weighted_mean(M, points.reshape(n, k1 * k2, -1), w, x0, size0)
+        elif evaluation == "tensor":
+            value = _tensor(M, points, s1, s2)
+        else:
+            value = _casteljau_2d(M, points, s1, s2)
+        out[start : start + n] = value
+    return out.reshape(shape + (M.point_dim,))
+
+
+# --- the composite surface ---------------------------------------------------------------------------------------
+class BezierSurface:
+    """A composite bicubic Bézier surface on a manifold over [0, m−1]×[0, n−1] (see the module docstring).
+
+    control_points: (3m−2, 3n−2, d), b_{3i,3j} the node (i, j); patch (i, j) uses rows 3i−1…3i+4 and columns
+    3j−1…3j+4 (the {−1, 1, 2, 4} sets) for the C¹ forms, rows 3i…3i+3 and columns 3j…3j+3 for the plain ones.
+    evaluation: "karcher" (C¹), "tensor" (C¹) or "casteljau" (C⁰); c1=False: plain patches (C⁰) for all forms.
+
+    surface(u, v): u in [0, m−1], v in [0, n−1], broadcasting -> (..., d). A dense grid given as u (k, 1) and
+    v (1, l) (or surface.on_grid(u, v) with 1-D u, v) shares the work along rows where the form allows it
+    ("tensor": the curves in u are computed once per u, not once per sample). Cost: linear in the number of
+    samples, independent of the number of patches (plus a one-time O(patches) setup)."""
+
+    def __init__(self, manifold, control_points, *, evaluation="karcher", c1=True, what="control_points"):
+        if evaluation not in EVALUATIONS:
+            raise ValueError(f"evaluation must be one of {EVALUATIONS}, got {evaluation!r}")
+        M = manifold
+        cps = M.check_points(control_points, what)
+        if cps.ndim != 3 or cps.shape[0] < 4 or cps.shape[1] < 4 or cps.shape[0] % 3 != 1 or cps.shape[1] % 3 != 1:
+            raise ManifoldError(
+                f"{what}: expected shape (3m-2, 3n-2, {M.point_dim}) with m, n >= 2, got {cps.shape}"
+            )
+        self.manifold = M
+        self.control_points = cps
+        self.evaluation = evaluation
+        self.c1 = bool(c1) and evaluation != "casteljau"
+        m, n = (cps.shape[0] + 2) // 3, (cps.shape[1] + 2) // 3
+        self.shape = (m, n)
+        self.nodes = cps[::3, ::3]
+        d = M.point_dim
+        self._rows, self._low_u, self._high_u = _index_sets(m, self.c1)
+        self._cols, self._low_v, self._high_v = _index_sets(n, self.c1)
+        patches = (m - 1) * (n - 1)
+        sets = cps[self._rows[:, None, :, None], self._cols[None, :, None, :]]  # (m-1, n-1, 4, 4, d)
+        self._sets = sets.reshape(patches, 16, d)
+        # Each patch's corners (p, 2 (u) × 2 (v)) and its control points seen from them (the Karcher start charts).
+        corners = np.stack([self.nodes[a : m - 1 + a, b : n - 1 + b] for a in (0, 1) for b in (0, 1)], axis=2)
+        self._corners = corners.reshape(patches * 4, d)
+        logs = M.log(self._corners.reshape(patches, 4, 1, d), self._sets[:, None])  # (P, 4, 16, T)
+        self._check_spread(logs, what)
+        self._logs = logs.reshape(patches * 4, 16, -1)
+        self._row_level = None
+        if evaluation == "tensor":
+            # For every patch row i and every column l of the control grid: the 4 points of the patch's rows in
+            # that column (ends replaced by midpoints on interior borders), prepared for De Casteljau in u.
+            columns = np.swapaxes(cps[self._rows], 1, 2)  # (m-1, 3n-2, 4, d)
+            if self.c1:
+                columns = _midpoint_ends(M, columns, self._low_u, self._high_u)
+            self._row_level = M.geodesic_prepare(columns[..., :-1, :], columns[..., 1:, :])
+
+    def __repr__(self):
+        m, n = self.shape
+        return (f"BezierSurface({self.manifold!r}, {m}×{n} nodes, evaluation={self.evaluation!r}"
+                f"{'' if self.c1 or self.evaluation == 'casteljau' else ', c1=False'})")
+
+    def _check_spread(self, logs, what):
+        """The Karcher means need each patch's control points in a ball of radius below the convexity radius
+        (π/2 on S² and on SO(3)); checked as: within that distance of one of the patch's corners."""
+        limit = 0.5 * self.manifold.injectivity_radius
+        if not np.isfinite(limit):
+            return
+        reach = np.sqrt(np.einsum("...t,...t->...", logs, logs)).max(axis=-1).min(axis=-1)  # (P,)
+        bad = reach >= limit
+        if bad.any():
+            i, j = divmod(int(np.argmax(bad)), self.shape[1] - 1)
+            raise ManifoldError(
+                f"{what}: the patch between nodes ({i}, {j}) and ({i + 1}, {j + 1}) is too large: its control points "
+                f"reach {reach[bad].max():.3g} rad from its corners (the limit for a unique mean is {limit:.3g}); "
+                "the data change too much between neighbouring nodes, add rows or columns in between"
+            )
+
+    # --- evaluation ----------------------------------------------------------------------------------------------
+    def __call__(self, u, v):
+        u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+        self._check_parameters(u, v)
+        if u.ndim == 2 and v.ndim == 2 and u.shape[1] == 1 and v.shape[0] == 1:
+            return self.on_grid(u[:, 0], v[0])
+        u, v = np.broadcast_arrays(u, v)
+        shape = u.shape
+        fu, fv = u.reshape(-1), v.reshape(-1)
+        out = np.empty((fu.size, self.manifold.point_dim))
+
+        def job(start):
+            block = slice(start, start + BLOCK)
+            out[block] = self._evaluate_block(fu[block], fv[block])
+
+        _run(job, range(0, fu.size, BLOCK))
+        return out.reshape(shape + (self.manifold.point_dim,))
+
+    def on_grid(self, u, v):
+        """The surface on the dense grid u × v: u (k,), v (l,) -> (k, l, d); equals surface(u[:, None], v[None])."""
+        u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+        if u.ndim != 1 or v.ndim != 1:
+            raise ValueError(f"surface.on_grid: u and v must be 1-D, got shapes {u.shape} and {v.shape}")
+        self._check_parameters(u, v)
+        out = np.empty((len(u), len(v), self.manifold.point_dim))
+        if self.evaluation != "tensor":
+            fv = np.broadcast_to(v, (len(u), len(v)))
+            fu = np.broadcast_to(u[:, None], (len(u), len(v)))
+            flat = out.reshape(-1, self.manifold.point_dim)
+            fu, fv = fu.reshape(-1), fv.reshape(-1)
+
+            def job(start):
+                block = slice(start, start + BLOCK)
+                flat[block] = self._evaluate_block(fu[block], fv[block])
+
+            _run(job, range(0, fu.size, BLOCK))
+            return out
+        rows = max(1, (4 * BLOCK) // max(len(v), 1))
+        j, t2 = self._locate(v, self.shape[1])
+
+        def rows_job(start):
+            block = slice(start, start + rows)
+            out[block] = self._tensor_rows(u[block], j, t2)
+
+        _run(rows_job, range(0, len(u), rows))
+        return out
+
+    def _check_parameters(self, u, v):
+        m, n = self.shape
+        for name, t, top in (("u", u, m - 1), ("v", v, n - 1)):
+            if not np.isfinite(t).all():
+                raise ValueError(f"surface: {name} must be finite")
+            if t.size and (t.min() < 0.0 or t.max() > top):
+                raise ValueError(f"surface: {name} must lie in [0, {top}], got [{t.min():g}, {t.max():g}]")
+
+    @staticmethod
+    def _locate(t, count):
+        """Patch index along one direction (count nodes) and local parameter in [0, 1]."""
+        k = np.clip(np.floor(t).astype(int), 0, count - 2)
+        return k, t - k
+
+    def _evaluate_block(self, u, v):
+        M = self.manifold
+        m, n = self.shape
+        i, t1 = self._locate(u, m)
+        j, t2 = self._locate(v, n)
+        patch = i * (n - 1) + j
+        if self.evaluation == "karcher":
+            weights = (
+                c1_weights(t1, self._low_u[i], self._high_u[i])[:, :, None]
+                * c1_weights(t2, self._low_v[j], self._high_v[j])[:, None, :]
+            ).reshape(len(u), 16)
+            points = self._sets[patch]
+            if M.is_flat:
+                return np.einsum("nk,nkd->nd", weights, points)
+            chart = 4 * patch + 2 * (t1 > 0.5) + (t2 > 0.5)
+            start, size = _chart_start(M, self._corners[chart], self._logs[chart], weights)
+            return weighted_mean(M, points, weights, start, size)
+        if self.evaluation == "tensor":
+            first_level = tuple(a[i[:, None], self._cols[j]] for a in self._row_level)  # (N, 4 cols, 3, ...)
+            flags = (None, None, self._low_v[j], self._high_v[j]) if self.c1 else None
+            return _tensor(M, None, t1, t2, flags, first_level)
+        return _casteljau_2d(M, self._sets[patch].reshape(len(u), 4, 4, -1), t1, t2)
+
+    def _tensor_rows(self, u, j, t2):
+        """The tensorized form on the grid u × v for a few u (k,), with v located as (j, t2) (l,): the curves in u
+        of every control-grid column once per u, then per (u, patch column) the prepared points in v, then per
+        sample the De Casteljau in v."""
+        M = self.manifold
+        n = self.shape[1]
+        i, t1 = self._locate(u, self.shape[0])
+        level = tuple(a[i] for a in self._row_level)  # (k, 3n-2, 3, ...)
+        curves = casteljau(M, level, np.broadcast_to(t1[:, None], level[0].shape[:2]))  # (k, 3n-2, d)
+        points = curves[:, self._cols]  # (k, n-1, 4, d)
+        if self.c1:
+            k = len(u)
+            flat = points.reshape((k * (n - 1),) + points.shape[2:])
+            low = np.broadcast_to(self._low_v, (k, n - 1)).reshape(-1)
+            high = np.broadcast_to(self._high_v, (k, n - 1)).reshape(-1)
+            points = _midpoint_ends(M, flat, low, high).reshape(points.shape)
+        v_level = M.geodesic_prepare(points[..., :-1, :], points[..., 1:, :])  # (k, n-1, 3, ...)
+        v_level = tuple(a[:, j] for a in v_level)  # (k, l, 3, ...)
+        return casteljau(M, v_level, np.broadcast_to(t2, v_level[0].shape[:2]))
+
+
+def _run(job, starts):
+    """job(start) for every start, on worker threads when there are enough of them."""
+    workers = _workers(len(starts))
+    if workers > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            for _ in pool.map(job, starts):
+                pass
+    else:
+        for start in starts:
+            job(start)
+
+
+def _workers(blocks):
+    """Threads for `blocks` independent sample blocks (numpy releases the GIL inside its loops)."""
+    limit = THREADS if THREADS is not None else min(os.cpu_count() or 1, 8)
+    return max(1, min(int(limit), blocks // 4))
+
+
+def _index_sets(count, c1):
+    """Control-point indices (count−1, 4) of each patch along one direction, and which of its sides are interior
+    borders using the {−1, 1, 2, 4} set (boolean (count−1,) arrays, all False for plain patches)."""
+    first = 3 * np.arange(count - 1)
+    low = np.zeros(count - 1, dtype=bool)
+    high = np.zeros(count - 1, dtype=bool)
+    if c1:
+        low[1:] = True
+        high[:-1] = True
+    index = np.stack((first - low, first + 1, first + 2, first + 3 + high), axis=-1)
+    return index, low, high
+
+
+# --- construction ------------------------------------------------------------------------------------------------
+def control_points_from_node_vectors(manifold, grid, node_vectors, evaluation="karcher"):
+    """The (3m−2, 3n−2, d) control points of the 3×3 blocks described by node vectors (m, n, 3, T) (X, Y, Z per
+    node), in the form that makes `evaluation` interpolate every node (module docstring). On R^d both forms give
+    b_{3i+a,3j+b} = p_ij + aX + bY + abZ."""
+    M = manifold
+    m, n = grid.shape[:2]
+    x, y, z = (node_vectors[:, :, k, None, None, :] for k in range(3))
+    a = np.array([-1.0, 0.0, 1.0])
+    a_, b_ = a[:, None, None], a[None, :, None]
+    p = grid[:, :, None, None, :]
+    if evaluation == "tensor" and not M.is_flat:
+        mids = M.exp(p, b_ * y)  # (m, n, 1, 3, d): m_b = exp_p(b Y)
+        vectors = M.transport(np.broadcast_to(p, mids.shape), mids, x + b_ * z)
+        blocks = M.exp(mids, a_ * vectors)  # (m, n, 3, 3, d)
+    else:
+        blocks = M.exp(p, a_ * x + b_ * y + a_ * b_ * z)
+    cps = np.ascontiguousarray(blocks.transpose(0, 2, 1, 3, 4)).reshape(3 * m, 3 * n, -1)[1:-1, 1:-1]
+    cps[::3, ::3] = grid
+    return cps
+
+
+def _check_grid(manifold, grid):
+    M = manifold
+    grid = np.asarray(grid, dtype=float)
+    if grid.ndim != 3 or grid.shape[-1] != M.point_dim:
+        raise ManifoldError(f"grid: expected shape (m, n, {M.point_dim}) for {M!r}, got {grid.shape}")
+    m, n = grid.shape[:2]
+    if m < 2 or n < 2:
+        raise ManifoldError(f"grid: need at least 2 × 2 points, got {m} × {n}")
+    grid = M.check_points(grid, "grid")
+    # q ~ −q on SO(3): make the first column continuous, then every row from its first point.
+    grid[:, 0] = M.canonical(grid[:, 0])
+    grid = M.canonical(grid)
+    if np.isfinite(M.injectivity_radius):
+        for axis in (0, 1):
+            a = grid[:-1] if axis == 0 else grid[:, :-1]
+            b = grid[1:] if axis == 0 else grid[:, 1:]
+            far = M.dist(a, b) >= M.injectivity_radius * (1.0 - 1e-6)
+            if far.any():
+                i, j = (int(k) for k in np.argwhere(far)[0])
+                i2, j2 = (i + 1, j) if axis == 0 else (i, j + 1)
+                raise ManifoldError(
+                    f"grid: points ({i}, {j}) and ({i2}, {j2}) are {M.cut_locus_name} (distance "
+                    f"{float(M.dist(grid[i, j], grid[i2, j2])):.6g} rad): no unique shortest path joins them; "
+                    "add a point in between"
+                )
+    return grid
+
+
+class InterpolatingSurface(BezierSurface):
+    """The C¹ surface through a grid, as returned by `interpolate_surface`. Adds:
+
+    grid          (m, n, d) the data (on SO(3) with signs aligned along the columns and rows);
+    node_vectors  (m, n, 3, T) the tangent vectors (X, Y, Z) at each node the control points are built from;
+    control       "natural" or "optimal";
+    energy        the tangent-space bending energy of the node vectors (`surface_control.bending_energy`; on R^d the
+                  exact ∫∫ ‖s_uu‖² + 2‖s_uv‖² + ‖s_vv‖²), computed on first access;
+    solver_info   for "optimal": conjugate-gradient iterations and relative residual."""
+
+    def __init__(self, manifold, grid, node_vectors, *, evaluation, control, solver_info=None):
+        cps = control_points_from_node_vectors(manifold, grid, node_vectors, evaluation)
+        super().__init__(manifold, cps, evaluation=evaluation, what="grid")
+        self.grid = grid
+        self.node_vectors = node_vectors
+        self.control = control
+        self.solver_info = solver_info or {}
+        self._energy = self.solver_info.get("energy")
+
+    @property
+    def energy(self):
+        if self._energy is None:
+            self._energy = bending_energy(self.manifold, self.grid, self.node_vectors)
+        return self._energy
+
+    def __repr__(self):
+        return super().__repr__()[:-1] + f", control={self.control!r})"
+
+
+def interpolate_surface(manifold, grid, *, evaluation="karcher", control="natural"):
+    """The C¹ composite bicubic Bézier surface through `grid` (m, n, d), m, n >= 2, at the integer nodes (i, j).
+
+    evaluation: "karcher" (default; C¹), "tensor" (C¹) or "casteljau" (C⁰ only), see the module docstring.
+    control: "natural" (default; the tensorized natural cubic spline, on R^d exactly the tensor-product natural
+    bicubic spline) or "optimal" (the node vectors minimizing the tangent-space bending energy, Absil et al.).
+    Returns a surface: surface(u, v) with u in [0, m−1], v in [0, n−1], broadcasting -> (..., d);
+    surface.control_points is (3m−2, 3n−2, d)."""
+    if evaluation not in EVALUATIONS:
+        raise ValueError(f"interpolate_surface: evaluation must be one of {EVALUATIONS}, got {evaluation!r}")
+    if control not in CONTROLS:
+        raise ValueError(f"interpolate_surface: control must be one of {CONTROLS}, got {control!r}")
+    grid = _check_grid(manifold, grid)
+    info = None
+    if control == "natural":
+        vectors = natural_node_vectors(manifold, grid)
+    else:
+        vectors, info = optimal_node_vectors(manifold, grid)
+    return InterpolatingSurface(manifold, grid, vectors, evaluation=evaluation, control=control, solver_info=info)
