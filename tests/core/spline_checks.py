@@ -5,14 +5,10 @@ import numpy as np
 
 from core_helpers import align_to, rotation_error
 
-H_KNOT = 1e-4  # one-sided second-order differences: truncation ~ h²|γ'''|/3 ~ 1e-8, rounding ~ eps/h ~ 1e-12
-H_INNER = 1e-5  # central differences inside segments
-
-
-def samples(spline, t, is_so3):
-    """spline(t), with quaternions sign-aligned to their first sample (q ~ -q)."""
-    x = spline(t)
-    return align_to(x, x.reshape(-1, x.shape[-1])[0]) if is_so3 else x
+# One-sided second-order differences at the knots: truncation ~ h²|γ'''|/3 (measured ≤ 5e-9 relative on the random
+# data of these tests, against 4e-7 with h = 1e-4), rounding ~ 10 eps/h ~ 1e-10. Central differences inside segments.
+H_KNOT = 1e-5
+H_INNER = 1e-5
 
 
 def knot_error(spline, points, times, is_so3):

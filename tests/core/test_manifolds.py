@@ -24,7 +24,6 @@ from core_helpers import (
     sphere_transport,
     tangent_at,
     to_scipy,
-    unit,
 )
 
 EPS = np.finfo(float).eps
