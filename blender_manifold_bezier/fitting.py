@@ -1,0 +1,212 @@
+"""One animated track, from its keys to baked samples: fit the spline (core), sample it, measure the result.
+
+Pure numpy (no bpy): the operator and the command line read the keys from Blender, call these functions and write
+the baked samples back. Times are real frames (non-uniform allowed); rotations are unit quaternions (w, x, y, z).
+
+Smoothing strength is a *cutoff period* T_c in frames rather than the core's lam, so it means the same at any frame
+rate and key density. The smoothing spline minimizes lam·∫‖γ''‖² + Σ_i d²(γ(t_i), q_i); with keys every h frames the
+sum is ≈ (1/h)∫d², so on small motions it acts as the linear filter 1 / (1 + lam·h·ω⁴) at angular frequency
+ω (rad/frame). Choosing lam = (T_c / 2π)⁴ / h puts the half-amplitude point at ω = 2π/T_c: motion with a period of
+T_c frames keeps half its amplitude, slower motion is kept, faster motion (jitter) is removed, whatever h is.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rotation_modes
+from .core import SO3, Euclidean, fit, interpolate
+
+#: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
+#: rounding, and two samples that close would make the spline's velocity meaningless.
+FRAME_TOLERANCE = 1e-4
+#: Refuse bakes larger than this many samples per track (a typo in the step should not freeze Blender).
+MAX_SAMPLES = 5_000_000
+
+_SO3 = SO3()
+
+
+def cutoff_period_to_lam(cutoff_period, key_spacing):
+    """lam of the smoothing spline whose half-amplitude period is ``cutoff_period`` frames, for keys
+    ``key_spacing`` frames apart: lam = (T_c / 2π)⁴ / h."""
+    cutoff_period = float(cutoff_period)
+    key_spacing = float(key_spacing)
+    if not (np.isfinite(cutoff_period) and cutoff_period > 0.0):
+        raise ValueError(f"the cutoff period must be a positive number of frames, got {cutoff_period!r}")
+    if not (np.isfinite(key_spacing) and key_spacing > 0.0):
+        raise ValueError(f"the key spacing must be a positive number of frames, got {key_spacing!r}")
+    return (cutoff_period / (2.0 * np.pi)) ** 4 / key_spacing
+
+
+def mean_key_spacing(times):
+    """Average distance (frames) between consecutive keys: the h of cutoff_period_to_lam."""
+    times = np.asarray(times, dtype=float)
+    return float(times[-1] - times[0]) / (len(times) - 1)
+
+
+def merge_frames(frames):
+    """Sorted unique frames, with frames closer than FRAME_TOLERANCE to the previous kept one dropped."""
+    frames = np.unique(np.asarray(frames, dtype=float))
+    if len(frames) < 2:
+        return frames
+    keep = np.concatenate(([True], np.diff(frames) > FRAME_TOLERANCE))
+    if keep.all():
+        return frames
+    # Close runs: keep the first frame of each run (a run can be longer than the tolerance only if its steps
+    # are each below it, which float32 rounding never produces).
+    return frames[keep]
+
+
+def bake_frames(start, end, step):
+    """Frames start, start + step, ... up to end, with end itself included (the last key stays exact)."""
+    start, end, step = float(start), float(end), float(step)
+    if not all(np.isfinite((start, end, step))):
+        raise ValueError("the bake range and step must be finite")
+    if step <= 0.0:
+        raise ValueError(f"the bake step must be positive, got {step:g}")
+    if end < start:
+        raise ValueError(f"the bake range is empty: end {end:g} < start {start:g}")
+    count = int(np.floor((end - start) / step + 1e-9)) + 1
+    if count > MAX_SAMPLES:
+        raise ValueError(
+            f"baking frames {start:g}..{end:g} every {step:g} frames would write {count} keys per channel; "
+            "use a larger step or a shorter range"
+        )
+    frames = start + step * np.arange(count)
+    if end - frames[-1] > FRAME_TOLERANCE:
+        frames = np.append(frames, end)
+    return frames
+
+
+def angular_accelerations(quats, times):
+    """Body angular accelerations (k-2, 3), rad/frame², by central differences on SO(3).
+
+    With ω± = log(q_k, q_k±1) (body rotation vectors to the neighbours, h± frames away), the second difference is
+    2 (ω+/h+ + ω-/h-) / (h+ + h-); on uniform samples that is (ω+ + ω-)/h². Nothing here is sign-sensitive."""
+    quats = np.asarray(quats, dtype=float)
+    times = np.asarray(times, dtype=float)
+    if len(quats) < 3:
+        return np.zeros((0, 3))
+    h_next = np.diff(times)[1:, None]
+    h_prev = np.diff(times)[:-1, None]
+    to_next = _SO3.log(quats[1:-1], quats[2:])
+    to_prev = _SO3.log(quats[1:-1], quats[:-2])
+    return 2.0 * (to_next / h_next + to_prev / h_prev) / (h_next + h_prev)
+
+
+def mean_square_angular_acceleration(quats, times):
+    """Mean of ‖angular acceleration‖² over the interior samples, (rad/frame²)²; NaN with fewer than 3 samples."""
+    acc = angular_accelerations(quats, times)
+    if len(acc) == 0:
+        return float("nan")
+    return float(np.mean(np.sum(acc * acc, axis=1)))
+
+
+def mean_square_acceleration(points, times):
+    """The same for points in R^d (non-uniform second differences), (units/frame²)²."""
+    points = np.asarray(points, dtype=float)
+    times = np.asarray(times, dtype=float)
+    if len(points) < 3:
+        return float("nan")
+    h_next = np.diff(times)[1:, None]
+    h_prev = np.diff(times)[:-1, None]
+    acc = 2.0 * ((points[2:] - points[1:-1]) / h_next + (points[:-2] - points[1:-1]) / h_prev) / (h_next + h_prev)
+    return float(np.mean(np.sum(acc * acc, axis=1)))
+
+
+@dataclass
+class TrackResult:
+    """A fitted track sampled for baking.
+
+    values: (k, channels) the baked channel values; samples: (k, d) the spline's points at the frames (unit
+    quaternions for rotations, sign-continuous); slopes: (k, channels) their derivative in frames (for Bézier
+    handles along the spline) or None; max_deviation: largest distance between the spline and the keys inside the
+    baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation);
+    spline: the core spline (for tests and diagnostics)."""
+
+    frames: np.ndarray
+    values: np.ndarray
+    samples: np.ndarray
+    slopes: object
+    max_deviation: float
+    lam: float
+    spline: object
+
+
+def _smoothing_lam(times, cutoff_period):
+    return 0.0 if cutoff_period is None else cutoff_period_to_lam(cutoff_period, mean_key_spacing(times))
+
+
+def _spline(manifold, points, times, lam):
+    if lam == 0.0:
+        return interpolate(manifold, points, times)
+    return fit(manifold, points, times, lam=lam)
+
+
+def _check_track(times, points, what):
+    times = np.asarray(times, dtype=float)
+    points = np.asarray(points, dtype=float)
+    if len(times) < 2:
+        raise ValueError(f"{what}: needs keys on at least two different frames, got {len(times)}")
+    if not (np.isfinite(times).all() and np.isfinite(points).all()):
+        raise ValueError(f"{what}: the keys contain non-finite values")
+    return times, points
+
+
+def _inside(times, frames):
+    return (times >= frames[0] - FRAME_TOLERANCE) & (times <= frames[-1] + FRAME_TOLERANCE)
+
+
+def _slope_offsets(spline_times, frames):
+    """Times a little before and after each frame (clipped to the spline's domain) for central differences."""
+    delta = 1e-3 * max(float(np.min(np.diff(frames))) if len(frames) > 1 else 1.0, 1e-3)
+    before = np.maximum(frames - delta, spline_times[0])
+    after = np.minimum(frames + delta, spline_times[-1])
+    return before, after
+
+
+def fit_rotation_track(times, quats, frames, *, mode, cutoff_period=None, reference=None, slopes=False,
+                       what="rotation"):
+    """Fit a rotation spline through (interpolation) or near (``cutoff_period`` frames, smoothing) unit quaternions
+    ``quats`` (n, 4) keyed at ``times`` (n,), and sample it at ``frames`` as channel values of rotation ``mode``,
+    continuous along the samples and continuing from ``reference`` (a row of values in ``mode``, e.g. the first key).
+
+    ValueError (naming ``what``) for bad data: too few keys, non-finite values, keys a half-turn apart."""
+    times, quats = _check_track(times, quats, what)
+    quats = rotation_modes.sign_continuous(rotation_modes.normalize_quaternions(quats))
+    lam = _smoothing_lam(times, cutoff_period)
+    try:
+        spline = _spline(_SO3, quats, times, lam)
+        baked = spline(frames)
+    except ValueError as exc:
+        raise ValueError(f"{what}: {exc}") from exc
+    values = rotation_modes.from_quaternions(baked, mode, reference)
+    baked = rotation_modes.sign_continuous(baked)
+    inside = _inside(times, frames)
+    # Mocap baked on its own key frames (the usual case): the spline at the keys is already sampled.
+    at_keys = baked if np.array_equal(frames, times) else spline(np.clip(times[inside], times[0], times[-1]))
+    deviation = float(np.max(_SO3.dist(at_keys, quats[inside]), initial=0.0))
+    channel_slopes = None
+    if slopes:
+        before, after = _slope_offsets(times, frames)
+        values_before = rotation_modes.from_quaternions_near(spline(before), mode, values)
+        values_after = rotation_modes.from_quaternions_near(spline(after), mode, values)
+        channel_slopes = (values_after - values_before) / (after - before)[:, None]
+    return TrackResult(frames, values, baked, channel_slopes, deviation, lam, spline)
+
+
+def fit_vector_track(times, points, frames, *, cutoff_period=None, slopes=False, what="location"):
+    """The same on R^d (e.g. locations): the natural (smoothing) cubic spline, sampled at ``frames``."""
+    times, points = _check_track(times, points, what)
+    lam = _smoothing_lam(times, cutoff_period)
+    manifold = Euclidean(points.shape[1])
+    try:
+        spline = _spline(manifold, points, times, lam)
+        values = spline(frames)
+    except ValueError as exc:
+        raise ValueError(f"{what}: {exc}") from exc
+    inside = _inside(times, frames)
+    deviation = float(np.max(np.linalg.norm(spline(np.clip(times[inside], times[0], times[-1])) - points[inside],
+                                            axis=1), initial=0.0))
+    channel_slopes = spline.derivative(frames) if slopes else None
+    return TrackResult(frames, values, values, channel_slopes, deviation, lam, spline)

@@ -1,0 +1,250 @@
+"""Benchmark: smoothing noisy motion capture on SO(3) vs Blender's own Butterworth filter, end to end, in one run.
+
+    .venv/bpy-5.0/bin/python scripts/bench_rotations.py [--bones 100] [--frames 10000] [--noise 1.0] [--cutoff-hz 3]
+
+An armature of --bones bones (quaternion rotation mode) with a noisy key on every one of --frames frames: a smooth
+random motion per bone plus per-frame jitter of about --noise degrees, written sign-continuously (as Blender's own
+bake writes it) so Butterworth, which filters each channel separately, is not ruined by sign flips (--sign-flips
+shows what happens when it is).
+
+1. Blender's graph.butterworth_smooth (cutoff --cutoff-hz at the scene's 24 fps, order 4) runs on a copy of the
+   action, driven headless through a Graph Editor area (BLENDER.md §0.6); its time and its maximum deviation from the
+   noisy keys are measured.
+2. Our cutoff period is calibrated (bisection on a few bones, numpy only, not timed) so that our maximum deviation
+   matches Butterworth's on the same bones (or given with --cutoff-period).
+3. manifold_bezier.fit_rotations (SMOOTH, REPLACE, every frame) runs end to end on all bones: reading the keys,
+   fitting, baking and writing them back; its time is measured.
+
+Printed: both times and their ratio (ours / Butterworth; target ≤ 1.5), and for both results the quaternion-norm range
+of the keys, the maximum and RMS deviation from the noisy keys, the RMS error against the clean motion, and the mean
+square angular acceleration (central differences on SO(3), rad²/frame⁴; Blender normalizes the keys when it plays
+them, so the Butterworth keys are normalized for that measure).
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# Isolate Blender's user directory before bpy is imported (the add-on is enabled from the source tree).
+os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="manifold-bezier-bench-"))
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+PACKAGE = "blender_manifold_bezier"
+
+
+def parse_args():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--bones", type=int, default=100)
+    parser.add_argument("--frames", type=int, default=10_000)
+    parser.add_argument("--noise", type=float, default=1.0, help="jitter, degrees (per-frame rotation noise)")
+    parser.add_argument("--cutoff-hz", type=float, default=3.0, help="Butterworth cutoff frequency (Hz at 24 fps)")
+    parser.add_argument("--calibration-bones", type=int, default=10)
+    parser.add_argument("--cutoff-period", type=float,
+                        help="our cutoff period in frames (default: calibrated to Butterworth's maximum deviation; "
+                             "with --sign-flips, whose deviation is meaningless: 24 / cutoff-hz)")
+    parser.add_argument("--sign-flips", action="store_true", help="also flip the sign of 30%% of the keys")
+    parser.add_argument("--seed", type=int, default=0)
+    return parser.parse_args()
+
+
+def random_rotvecs(n, frames, rng):
+    """n bones × frames smooth rotation vectors: a few slow sinusoids per component (periods 40..400 frames)."""
+    t = np.arange(frames, dtype=float)
+    out = np.zeros((n, frames, 3))
+    for _ in range(4):
+        period = rng.uniform(40.0, 400.0, size=(n, 1, 3))
+        phase = rng.uniform(0.0, 2 * np.pi, size=(n, 1, 3))
+        amplitude = rng.uniform(0.05, 0.35, size=(n, 1, 3))
+        out += amplitude * np.sin(2 * np.pi * t[None, :, None] / period + phase)
+    return out
+
+
+def build_rig(args, core, rotation_modes, compat, animation):
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    import addon_utils
+
+    addon_utils.enable(PACKAGE, default_set=True)
+    scene = bpy.context.scene
+    scene.render.fps = 24
+    armature = bpy.data.armatures.new("Rig")
+    rig = bpy.data.objects.new("Rig", armature)
+    scene.collection.objects.link(rig)
+    bpy.context.view_layer.objects.active = rig
+    rig.select_set(True)
+    bpy.ops.object.mode_set(mode='EDIT')
+    names = [f"Bone.{i:03d}" for i in range(args.bones)]
+    for i, name in enumerate(names):
+        bone = armature.edit_bones.new(name)
+        bone.head = (i % 10, i // 10, 0.0)
+        bone.tail = (i % 10, i // 10, 1.0)
+    bpy.ops.object.mode_set(mode='OBJECT')
+
+    rng = np.random.default_rng(args.seed)
+    clean = core.SO3().exp(np.array([1.0, 0, 0, 0]), random_rotvecs(args.bones, args.frames, rng))
+    jitter = rng.normal(size=(args.bones, args.frames, 3))
+    jitter *= (np.radians(args.noise) / np.sqrt(3.0))
+    noisy = core.SO3().exp(clean, jitter)
+    noisy = np.array([rotation_modes.sign_continuous(q) for q in noisy])
+    if args.sign_flips:
+        noisy *= np.where(rng.random((args.bones, args.frames, 1)) < 0.3, -1.0, 1.0)
+    frames = np.arange(1.0, args.frames + 1.0)
+
+    action = bpy.data.actions.new("Mocap")
+    slot = compat.assign_action(rig, action)
+    fcurves, groups = compat.ensure_fcurves_and_groups(action, slot)
+    for name, track in zip(names, noisy):
+        pose_bone = rig.pose.bones[name]
+        path = pose_bone.path_from_id("rotation_quaternion")
+        for index in range(4):
+            animation.write_channel(fcurves, groups, frames, animation.ChannelWrite(path, index, track[:, index],
+                                                                                   group=name))
+    return rig, names, frames, clean, noisy
+
+
+def read_tracks(rig, action, names, compat, animation):
+    """Per bone (frames, raw quaternion keys (n, 4)) of ``action`` (as assigned to the rig)."""
+    _action, slot = compat.action_and_slot(rig)
+    fcurves, _groups = compat.fcurves_and_groups(action, slot)
+    out = []
+    for name in names:
+        path = rig.pose.bones[name].path_from_id("rotation_quaternion")
+        keys = [animation.read_keys(fcurves.find(path, index=i)) for i in range(4)]
+        frames = keys[0][0]
+        out.append((frames, np.stack([values for _f, values in keys], axis=1)))
+    return out
+
+
+def graph_editor_override():
+    import bpy
+
+    window = bpy.context.window_manager.windows[0]
+    area = window.screen.areas[0]
+    area.type = 'GRAPH_EDITOR'
+    region = next(r for r in area.regions if r.type == 'WINDOW')
+    return dict(window=window, screen=window.screen, area=area, region=region)
+
+
+def measures(tracks, frames, noisy, clean, so3, fitting):
+    norms = np.concatenate([np.linalg.norm(q, axis=1) for _f, q in tracks])
+    max_dev, sq_dev, sq_err, accel = [], [], [], []
+    for (track_frames, q), noisy_q, clean_q in zip(tracks, noisy, clean):
+        assert np.array_equal(track_frames, frames), "the result is not keyed on every frame"
+        unit = q / np.linalg.norm(q, axis=1, keepdims=True)
+        dev = so3.dist(unit, noisy_q)
+        max_dev.append(float(dev.max()))
+        sq_dev.append(np.mean(dev**2))
+        sq_err.append(np.mean(so3.dist(unit, clean_q) ** 2))
+        accel.append(fitting.mean_square_angular_acceleration(unit, frames))
+    return {
+        "norm min": norms.min(),
+        "norm max": norms.max(),
+        "max dev °": np.degrees(max(max_dev)),
+        "rms dev °": np.degrees(np.sqrt(np.mean(sq_dev))),
+        "rms err vs clean °": np.degrees(np.sqrt(np.mean(sq_err))),
+        "mean sq ang acc": float(np.mean(accel)),
+    }, np.array(max_dev)
+
+
+def calibrate_cutoff(target_deviation, frames, noisy, fitting, bones):
+    """Cutoff period (frames) whose maximum deviation over the first ``bones`` bones equals ``target_deviation``."""
+
+    def deviation(cutoff):
+        return max(
+            fitting.fit_rotation_track(frames, q, frames, mode="QUATERNION", cutoff_period=cutoff).max_deviation
+            for q in noisy[:bones]
+        )
+
+    low, high = 1.0, 4.0
+    while deviation(high) < target_deviation and high < 1e4:
+        low, high = high, high * 2.0
+    for _ in range(8):  # the bracket is at most 2×: 8 halvings of its log give 0.3 %
+        middle = np.sqrt(low * high)
+        if deviation(middle) < target_deviation:
+            low = middle
+        else:
+            high = middle
+    return np.sqrt(low * high)
+
+
+def main():
+    args = parse_args()
+    import bpy
+
+    from blender_manifold_bezier import animation, compat, core, fitting, rotation_modes
+
+    print(f"Blender {bpy.app.version_string}, numpy {np.__version__}; {args.bones} bones × {args.frames} frames, "
+          f"jitter {args.noise:g}°{', sign flips' if args.sign_flips else ''}")
+    start = time.perf_counter()
+    rig, names, frames, clean, noisy = build_rig(args, core, rotation_modes, compat, animation)
+    print(f"built the scene in {time.perf_counter() - start:.2f} s")
+    so3 = core.SO3()
+    original = rig.animation_data.action
+    butter_action = original.copy()
+    butter_action.name = "Mocap.butterworth"
+
+    # --- Blender's Butterworth, on the copy ---------------------------------------------------------------------
+    compat.assign_action(rig, butter_action, compat.slot_identifier(rig))
+    bpy.context.view_layer.objects.active = rig
+    bpy.ops.object.mode_set(mode='POSE')
+    for pose_bone in rig.pose.bones:
+        compat.pose_bone_select(pose_bone, True)
+    with bpy.context.temp_override(**graph_editor_override()):
+        bpy.ops.graph.select_all(action='SELECT')
+        start = time.perf_counter()
+        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=args.cutoff_hz, filter_order=4,
+                                                  samples_per_frame=1, blend=1.0, blend_in_out=1)
+        butter_time = time.perf_counter() - start
+    assert result == {'FINISHED'}, result
+    butter, butter_bone_deviation = measures(read_tracks(rig, butter_action, names, compat, animation), frames,
+                                             noisy, clean, so3, fitting)
+
+    # --- ours, on the original, end to end through the operator --------------------------------------------------
+    # Calibrate on the first few bones against Butterworth's maximum deviation on the same bones, so both final
+    # maxima (over all bones) are the same statistic of the same data.
+    bones = min(args.calibration_bones, args.bones)
+    if args.cutoff_period is not None:
+        cutoff, how = args.cutoff_period, "given"
+    elif args.sign_flips:
+        cutoff, how = 24.0 / args.cutoff_hz, "Butterworth's period (flipped keys make its deviation meaningless)"
+    else:
+        cutoff = calibrate_cutoff(butter_bone_deviation[:bones].max(), frames, noisy, fitting, bones)
+        how = "calibrated to the same max deviation"
+    compat.assign_action(rig, original, compat.slot_identifier(rig))
+    start = time.perf_counter()
+    result = bpy.ops.manifold_bezier.fit_rotations(mode='SMOOTH', target='REPLACE', cutoff_period=cutoff, step=1.0,
+                                                   frame_range='KEYED', key_style='AUTO_CLAMPED')
+    our_time = time.perf_counter() - start
+    assert result == {'FINISHED'}, result
+    ours, _ours_bone_deviation = measures(read_tracks(rig, original, names, compat, animation), frames, noisy, clean,
+                                          so3, fitting)
+    keys = args.bones * 4 * args.frames
+
+    print()
+    print(f"Butterworth cutoff {args.cutoff_hz:g} Hz (= {24 / args.cutoff_hz:.3g}-frame period at 24 fps); "
+          f"ours: cutoff period {cutoff:.3g} frames ({how})")
+    print(f"{'':22}{'ours':>14}{'Butterworth':>14}")
+    print(f"{'time (s)':22}{our_time:14.3f}{butter_time:14.3f}")
+    for name in ours:
+        fmt = "{:14.6f}" if name.startswith("norm") else "{:14.4g}"
+        print(f"{name:22}" + fmt.format(ours[name]) + fmt.format(butter[name]))
+    ratio = our_time / butter_time
+    print()
+    print(f"ratio ours / Butterworth: {ratio:.2f} (target ≤ 1.5); {keys / our_time / 1e6:.2f} M keys/s")
+    print(f"norms exactly 1: ours {ours['norm min']:.9f}..{ours['norm max']:.9f}, "
+          f"Butterworth {butter['norm min']:.6f}..{butter['norm max']:.6f}")
+    verdict = "lower" if ours["mean sq ang acc"] < butter["mean sq ang acc"] else "NOT lower"
+    print(f"angular acceleration: ours {verdict} than Butterworth "
+          f"({ours['mean sq ang acc']:.3e} vs {butter['mean sq ang acc']:.3e}) at max deviation "
+          f"{ours['max dev °']:.3g}° vs {butter['max dev °']:.3g}°")
+
+
+if __name__ == "__main__":
+    main()

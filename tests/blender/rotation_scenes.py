@@ -1,0 +1,154 @@
+"""Scene builders and readers for the fit_rotations tests (bpy).
+
+Deliberately independent of the add-on's own compat/animation modules: keys are made with keyframe_insert (as a user
+would) or with the portable helper of BLENDER.md §2, and read back through bpy_extras.anim_utils / action.fcurves.
+"""
+
+import bpy
+import mathutils
+import numpy as np
+
+HAS_SLOTS = bpy.app.version >= (4, 4, 0)
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+ROTATION_MODES = ("QUATERNION", "AXIS_ANGLE") + EULER_ORDERS
+PROPERTY = {"QUATERNION": "rotation_quaternion", "AXIS_ANGLE": "rotation_axis_angle"}
+PROPERTY.update({order: "rotation_euler" for order in EULER_ORDERS})
+
+
+def fcurves_of(id_data):
+    adt = id_data.animation_data
+    if adt is None or adt.action is None:
+        return None
+    if not HAS_SLOTS:
+        return adt.action.fcurves
+    from bpy_extras import anim_utils
+
+    channelbag = anim_utils.action_get_channelbag_for_slot(adt.action, adt.action_slot)
+    return None if channelbag is None else channelbag.fcurves
+
+
+def keys_of(fcurve):
+    """(frames, values) of an F-curve's keys (float64 copies of the float32 data)."""
+    co = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
+    fcurve.keyframe_points.foreach_get("co", co)
+    co = co.astype(float).reshape(-1, 2)
+    return co[:, 0], co[:, 1]
+
+
+def key_snapshot(id_data):
+    """Every attribute of every key of every F-curve of an ID, as bytes: equal snapshots mean bit-identical keys."""
+    fcurves = fcurves_of(id_data)
+    out = {}
+    for fcurve in fcurves or ():
+        points = fcurve.keyframe_points
+        entry = []
+        for name, dtype, size in (
+            ("co", np.float32, 2), ("handle_left", np.float32, 2), ("handle_right", np.float32, 2),
+            ("interpolation", np.int32, 1), ("handle_left_type", np.int32, 1), ("handle_right_type", np.int32, 1),
+            ("type", np.int32, 1), ("easing", np.int32, 1),
+        ):
+            buffer = np.empty(len(points) * size, dtype=dtype)
+            points.foreach_get(name, buffer)
+            entry.append(buffer.tobytes())
+        out[(fcurve.data_path, fcurve.array_index)] = (fcurve.group.name if fcurve.group else None, tuple(entry))
+    return out
+
+
+def values_of(struct, mode, quat):
+    """Property values in rotation ``mode`` for a mathutils quaternion, via mathutils."""
+    q = mathutils.Quaternion(quat)
+    if mode == "QUATERNION":
+        return tuple(q)
+    if mode == "AXIS_ANGLE":
+        axis, angle = q.to_axis_angle()
+        return (angle,) + tuple(axis)
+    return tuple(q.to_euler(mode))
+
+
+def quaternion_of(mode, values):
+    """Unit quaternion (w, x, y, z) of property values in ``mode``, via mathutils."""
+    if mode == "QUATERNION":
+        return np.array(mathutils.Quaternion(values).normalized())
+    if mode == "AXIS_ANGLE":
+        return np.array(mathutils.Quaternion(mathutils.Vector(values[1:]), values[0]))
+    return np.array(mathutils.Euler(values, mode).to_quaternion())
+
+
+def key_rotation(struct, frame, mode, quat):
+    """Key ``struct``'s rotation at ``frame`` (keyframe_insert, as a user would)."""
+    setattr(struct, PROPERTY[mode], values_of(struct, mode, quat))
+    struct.keyframe_insert(PROPERTY[mode], frame=frame, group=getattr(struct, "name", ""))
+
+
+def new_object(name="Thing", mode="XYZ"):
+    obj = bpy.data.objects.new(name, None)
+    bpy.context.scene.collection.objects.link(obj)
+    obj.rotation_mode = mode
+    return obj
+
+
+def select_objects(*objects):
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(False)
+    for obj in objects:
+        obj.select_set(True)
+    if objects:
+        bpy.context.view_layer.objects.active = objects[0]
+
+
+def new_armature(name="Rig", bone_names=("Bone",)):
+    armature = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, armature)
+    bpy.context.scene.collection.objects.link(obj)
+    select_objects(obj)
+    bpy.ops.object.mode_set(mode='EDIT')
+    for i, bone_name in enumerate(bone_names):
+        bone = armature.edit_bones.new(bone_name)
+        bone.head = (i, 0.0, 0.0)
+        bone.tail = (i, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode='OBJECT')
+    return obj
+
+
+def enter_pose_mode(armature, selected_bones):
+    select_objects(armature)
+    bpy.ops.object.mode_set(mode='POSE')
+    for bone in armature.pose.bones:
+        selected = bone.name in selected_bones
+        if bpy.app.version >= (5, 0, 0):
+            bone.select = selected
+        else:
+            bone.bone.select = selected
+
+
+def smooth_rotations(n, seed=0, speed=0.35):
+    """n unit quaternions of a random smooth path, consecutive ones about `speed` rad apart (never a half-turn)."""
+    rng = np.random.default_rng(seed)
+    q = mathutils.Quaternion(rng.normal(size=4)).normalized()
+    out = [np.array(q)]
+    axis = mathutils.Vector(rng.normal(size=3)).normalized()
+    for _ in range(n - 1):
+        axis = (axis + mathutils.Vector(rng.normal(size=3)) * 0.5).normalized()
+        q = q @ mathutils.Quaternion(axis, speed * (0.7 + 0.6 * rng.random()))
+        out.append(np.array(q))
+    return np.array(out)
+
+
+def run_fit(**kwargs):
+    """bpy.ops.manifold_bezier.fit_rotations as a button click runs it: in the window context and with undo=True
+    (a Python call pushes no undo step unless asked: the wrapper's second positional argument)."""
+    window = bpy.context.window_manager.windows[0]
+    with bpy.context.temp_override(window=window):
+        return bpy.ops.manifold_bezier.fit_rotations('EXEC_DEFAULT', True, **kwargs)
+
+
+def undo():
+    window = bpy.context.window_manager.windows[0]
+    with bpy.context.temp_override(window=window):
+        return bpy.ops.ed.undo()
+
+
+def undo_push(message="test setup"):
+    window = bpy.context.window_manager.windows[0]
+    with bpy.context.temp_override(window=window):
+        return bpy.ops.ed.undo_push(message=message)

@@ -1,0 +1,112 @@
+"""fitting: the cutoff-period smoothing control, bake frames, the angular-acceleration measure (numpy only)."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import make_smoothing_spline
+from scipy.spatial.transform import Rotation
+
+from blender_manifold_bezier import fitting, rotation_modes
+from blender_manifold_bezier.core import SO3
+
+
+def about_x(angle):
+    angle = np.asarray(angle, dtype=float)
+    return np.stack((np.cos(angle / 2), np.sin(angle / 2), 0 * angle, 0 * angle), axis=-1)
+
+
+@pytest.mark.parametrize("spacing", [1.0, 0.5, 0.25])
+@pytest.mark.parametrize("cutoff", [8.0, 30.0])
+def test_cutoff_period_halves_that_period_at_any_key_density(spacing, cutoff):
+    """A rotation oscillating with period T_c, keyed every h frames, keeps ≈ half its amplitude for every h."""
+    times = np.arange(0.0, 20 * cutoff + spacing / 2, spacing)
+    amplitude = 0.3
+    quats = about_x(amplitude * np.sin(2 * np.pi * times / cutoff))
+    result = fitting.fit_rotation_track(times, quats, times, mode="QUATERNION", cutoff_period=cutoff)
+    middle = (times > 5 * cutoff) & (times < 15 * cutoff)
+    angles = 2 * np.arctan2(result.values[middle, 1], result.values[middle, 0])
+    assert np.abs(angles).max() / amplitude == pytest.approx(0.5, abs=0.01)
+    # Slower motion (4× the period) is kept, faster (¼ of it) removed.
+    for factor, low, high in ((4.0, 0.98, 1.0), (0.25, 0.0, 0.01)):
+        quats = about_x(amplitude * np.sin(2 * np.pi * times / (factor * cutoff)))
+        result = fitting.fit_rotation_track(times, quats, times, mode="QUATERNION", cutoff_period=cutoff)
+        ratio = np.abs(2 * np.arctan2(result.values[middle, 1], result.values[middle, 0])).max() / amplitude
+        assert low <= ratio <= high
+
+
+def test_lam_mapping_on_r1_matches_scipy():
+    times = np.arange(0.0, 100.0, 0.5)
+    values = np.random.default_rng(0).normal(size=len(times))
+    lam = fitting.cutoff_period_to_lam(12.0, fitting.mean_key_spacing(times))
+    assert lam == pytest.approx((12.0 / (2 * np.pi)) ** 4 / 0.5)
+    result = fitting.fit_vector_track(times, values[:, None], times, cutoff_period=12.0)
+    reference = make_smoothing_spline(times, values, lam=lam)(times)
+    assert np.allclose(result.values[:, 0], reference, atol=1e-9)
+
+
+def test_interpolation_passes_through_the_keys_and_reports_zero_deviation():
+    times = np.array([0.0, 3.0, 4.0, 10.0])
+    quats = Rotation.from_rotvec([[0, 0, 0], [0.5, 0.1, 0], [0.7, 0.3, 0.2], [1.0, -0.4, 0.5]]).as_quat()[:, [3, 0, 1, 2]]
+    result = fitting.fit_rotation_track(times, -quats, fitting.bake_frames(0, 10, 0.5), mode="XZY")
+    assert result.max_deviation < 1e-12
+    assert result.lam == 0.0
+    back = rotation_modes.to_quaternions(result.values[::2][[0, 3, 4, 10]], "XZY")
+    assert np.abs(np.abs(np.sum(back * quats, axis=1)) - 1).max() < 1e-12
+    assert np.all(np.einsum("ij,ij->i", result.samples[1:], result.samples[:-1]) > 0)
+
+
+def test_slopes_are_the_channel_derivatives():
+    times = np.array([0.0, 5.0, 9.0, 20.0])
+    quats = Rotation.from_rotvec([[0, 0, 0], [0.5, 0.1, 0], [0.7, 0.3, 0.9], [1.0, -0.4, 1.5]]).as_quat()[:, [3, 0, 1, 2]]
+    frames = fitting.bake_frames(0, 20, 0.25)
+    for mode in rotation_modes.ROTATION_MODES:
+        result = fitting.fit_rotation_track(times, quats, frames, mode=mode, slopes=True)
+        numeric = np.gradient(result.values, frames, axis=0)
+        assert np.abs(result.slopes[2:-2] - numeric[2:-2]).max() < 5e-3, mode
+
+
+def test_angular_acceleration_of_a_known_motion():
+    """θ(t) = ½ α t² about a fixed axis has angular acceleration α everywhere, on any sampling."""
+    alpha = 0.01
+    rng = np.random.default_rng(1)
+    times = np.cumsum(rng.uniform(0.5, 1.5, size=60))
+    axis = np.array([0.6, 0.0, 0.8])
+    quats = Rotation.from_rotvec(0.5 * alpha * times[:, None] ** 2 * axis).as_quat()[:, [3, 0, 1, 2]]
+    acc = fitting.angular_accelerations(quats * np.where(rng.random(60) < 0.5, -1, 1)[:, None], times)
+    assert np.allclose(acc, alpha * axis, atol=1e-9)
+    assert fitting.mean_square_angular_acceleration(quats, times) == pytest.approx(alpha**2)
+    assert np.isnan(fitting.mean_square_angular_acceleration(quats[:2], times[:2]))
+    # Constant angular velocity about a moving frame: zero acceleration.
+    quats = Rotation.from_rotvec(np.outer(0.05 * times, axis)).as_quat()[:, [3, 0, 1, 2]]
+    assert fitting.mean_square_angular_acceleration(quats, times) < 1e-20
+
+
+def test_bake_frames_and_merge_frames():
+    assert np.array_equal(fitting.bake_frames(1, 5, 1), [1, 2, 3, 4, 5])
+    assert np.array_equal(fitting.bake_frames(1, 5.5, 2), [1, 3, 5, 5.5])
+    assert np.allclose(fitting.bake_frames(0, 1, 0.1), np.linspace(0, 1, 11))
+    assert np.array_equal(fitting.bake_frames(3, 3, 1), [3])
+    assert np.array_equal(fitting.merge_frames([5, 1, 1.00001, 3, 5]), [1, 3, 5])
+    with pytest.raises(ValueError, match="step"):
+        fitting.bake_frames(1, 5, 0)
+    with pytest.raises(ValueError, match="empty"):
+        fitting.bake_frames(5, 1, 1)
+    with pytest.raises(ValueError, match="keys per channel"):
+        fitting.bake_frames(0, 1e9, 1)
+
+
+def test_bad_tracks_name_the_problem():
+    with pytest.raises(ValueError, match="Bone: needs keys on at least two"):
+        fitting.fit_rotation_track([1.0], about_x([0.0]), [1.0], mode="XYZ", what="Bone")
+    with pytest.raises(ValueError, match="non-finite"):
+        fitting.fit_rotation_track([1.0, np.nan], about_x([0.0, 1.0]), [1.0], mode="XYZ")
+    with pytest.raises(ValueError, match="Bone: "):
+        fitting.fit_rotation_track([1.0, 2.0], about_x([0.0, np.pi]), [1.0, 2.0], mode="XYZ", what="Bone")
+    with pytest.raises(ValueError, match="cutoff period"):
+        fitting.cutoff_period_to_lam(0.0, 1.0)
+
+
+def test_core_dist_is_what_deviation_reports():
+    times = np.arange(10.0)
+    quats = about_x(0.1 * times + 0.05 * np.random.default_rng(2).normal(size=10))
+    result = fitting.fit_rotation_track(times, quats, times, mode="QUATERNION", cutoff_period=5.0)
+    assert result.max_deviation == pytest.approx(SO3().dist(result.samples, quats).max())
