@@ -1,0 +1,79 @@
+"""Sidebar panel (3D View, tab "Manifold Bézier"): the three geometry operators, what to select, the last report."""
+
+import bpy
+
+from . import geometry_operators as ops
+
+CATEGORY = "Manifold Bézier"
+
+_ENTRIES = (
+    (ops.MANIFOLD_BEZIER_OT_sphere_curve, 'CURVE_BEZCURVE', "Curve on Sphere",
+     "Active: sphere; also select a mesh or the point objects"),
+    (ops.MANIFOLD_BEZIER_OT_sphere_surface, 'SURFACE_NSURFACE', "Surface on Sphere",
+     "Active: sphere; also select a grid mesh or objects P_i_j"),
+    (ops.MANIFOLD_BEZIER_OT_sphere_surface, 'MESH_GRID', "Surface in Space",
+     "Select a grid mesh or objects P_i_j"),
+    (ops.MANIFOLD_BEZIER_OT_orientation_surface, 'ORIENTATION_GIMBAL', "Orientation Surface",
+     "Select objects P_i_j (their rotations)"),
+)
+
+
+class MANIFOLD_BEZIER_PT_geometry(bpy.types.Panel):
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+    bl_label = "Curves & Surfaces"
+
+    def draw(self, context):
+        layout = self.layout
+        for operator, icon, text, hint in _ENTRIES:
+            column = layout.column(align=True)
+            props = column.operator(operator.bl_idname, text=text, icon=icon)
+            if text == "Surface in Space":
+                props.space = 'EUCLIDEAN'
+            elif operator is ops.MANIFOLD_BEZIER_OT_sphere_surface:
+                props.space = 'SPHERE'
+            row = column.row()
+            row.enabled = False
+            row.label(text=hint)
+        reported = [(op_id, lines) for op_id, lines in ops.last_report.items() if lines]
+        if reported:
+            box = layout.box()
+            column = box.column(align=True)
+            for _op_id, lines in reported:
+                for line in lines:
+                    column.label(text=line)
+
+
+class MANIFOLD_BEZIER_MT_geometry(bpy.types.Menu):
+    bl_label = "Manifold Bézier"
+
+    def draw(self, _context):
+        for operator, icon, text, _hint in _ENTRIES:
+            props = self.layout.operator(operator.bl_idname, text=text, icon=icon)
+            if operator is ops.MANIFOLD_BEZIER_OT_sphere_surface:
+                props.space = 'EUCLIDEAN' if text == "Surface in Space" else 'SPHERE'
+
+
+def _menu_entry(self, _context):
+    self.layout.separator()
+    self.layout.menu(MANIFOLD_BEZIER_MT_geometry.__name__)
+
+
+classes = (MANIFOLD_BEZIER_PT_geometry, MANIFOLD_BEZIER_MT_geometry)
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+MENU = "VIEW3D_MT_object"
+
+
+def register():
+    _register_classes()
+    menu = getattr(bpy.types, MENU, None)
+    if menu is not None:
+        menu.append(_menu_entry)
+
+
+def unregister():
+    menu = getattr(bpy.types, MENU, None)
+    if menu is not None:
+        menu.remove(_menu_entry)
+    _unregister_classes()
