@@ -20,7 +20,7 @@ import numpy as np
 from . import geometry_compute as gc
 from . import geometry_read as gr
 from . import geometry_write as gw
-from .core import SO3, Euclidean, ManifoldError, Sphere, fit, interpolate
+from .core import SO3, Euclidean, ManifoldError, Sphere, fit, interpolate, interpolate_surface
 from .geometry_read import GeometryError
 
 KIND_CURVE = "sphere_curve"
@@ -31,14 +31,6 @@ KIND_ORIENTATIONS = "orientation_surface"
 EVALUATIONS_CURVE = ("CASTELJAU", "KARCHER", "BLENDED")
 EVALUATIONS_SURFACE = ("KARCHER", "TENSOR")
 CONTROLS_SURFACE = ("NATURAL", "OPTIMAL")
-
-
-def _interpolate_surface():
-    try:
-        from .core import interpolate_surface
-    except ImportError:  # the core may not export it yet
-        from .core.surface import interpolate_surface
-    return interpolate_surface
 
 
 @dataclass
@@ -348,7 +340,6 @@ def plan_sphere_surface(options, inputs):
     choices = _surface_choices(o)
     if o.space not in {'SPHERE', 'EUCLIDEAN'}:
         raise GeometryError(f"unknown space {o.space!r} (SPHERE or EUCLIDEAN)")
-    interpolate_surface = _interpolate_surface()
     sphere_obj = sphere = None
     exclude = set()
     if o.space == 'SPHERE':
@@ -450,7 +441,6 @@ def plan_orientation_surface(options, inputs):
     choices = _surface_choices(o)
     if not (o.scale > 0):
         raise GeometryError("the instance scale must be positive")
-    interpolate_surface = _interpolate_surface()
     instance_obj = _object(o.instance, "the instanced object") if o.instance else None
     if o.grid:
         collection = bpy.data.collections.get(o.grid)

@@ -107,8 +107,9 @@ class Manifold:
         far = d >= self.injectivity_radius * (1.0 - 1e-6)
         if far.any():
             i = _first_index(far)
+            pair = f"{i} and {i + 1}" if isinstance(i, int) else f"at index {i} and the next one"
             raise ManifoldError(
-                f"{what} {i} and {i + 1} are {self.cut_locus_name} (distance {d[far].max():.6g} rad): "
+                f"{what} {pair} are {self.cut_locus_name} (distance {d[far].max():.6g} rad): "
                 "no unique shortest path joins them; add a point in between"
             )
 

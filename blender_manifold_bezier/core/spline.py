@@ -37,6 +37,7 @@ class BezierSpline:
         self.control_points = np.asarray(control_points, dtype=float)
         self.evaluation = evaluation
         self._spacing = np.diff(self.times)
+        self._nodes = np.concatenate((self.control_points[:, 0], self.control_points[-1:, 3]))
         self._level_one = _Packed(manifold.geodesic_prepare(self.control_points[:, :-1], self.control_points[:, 1:]))
         self._tangent_cubics = None
 
@@ -65,8 +66,15 @@ class BezierSpline:
                 f"got [{flat.min():g}, {flat.max():g}]"
             )
         out = np.empty((flat.size, self.manifold.point_dim))
-        for start in range(0, flat.size, BLOCK):
-            block = slice(start, start + BLOCK)
+        todo = np.arange(flat.size)
+        if not derivative:
+            # Samples on a knot are the node itself (every evaluation passes through it): no work, and exact.
+            knot = np.minimum(np.searchsorted(self.times, flat), len(self.times) - 1)
+            at_knot = self.times[knot] == flat
+            out[at_knot] = self._nodes[knot[at_knot]]
+            todo = todo[~at_knot]
+        for start in range(0, todo.size, BLOCK):
+            block = todo[start : start + BLOCK]
             out[block] = self._evaluate_block(flat[block], derivative)
         return out.reshape(t.shape + (self.manifold.point_dim,))
 

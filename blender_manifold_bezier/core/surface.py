@@ -15,9 +15,11 @@ on R^d and all interpolating the four corner control points:
 The composite surface on an m×n grid of data p_ij at the integer nodes (i, j) has (m−1)(n−1) bicubic patches and a
 (3m−2)×(3n−2) grid of control points with b_{3i,3j} = p_ij; patch (i, j) covers [i, i+1]×[j, j+1].
 
-**Which forms are C¹.** With plain patches the composite surface is only C⁰ on a curved manifold, whatever the
-control points: the Euclidean C¹ condition (interface control points at the midpoints of their neighbours) does not
-make manifold patches meet with a common derivative. The *modified* patches of eq. (5) are C¹ across every interior
+**Which forms are C¹.** With plain patches the composite surface is in general only C⁰ on a curved manifold: the
+Euclidean C¹ condition (interface control points at the geodesic midpoints of their neighbours) does not make
+manifold patches meet with a common derivative. (One exception: the plain tensorized form is C¹ across the borders
+u = i, where each column of control points is a 1-D C¹ spline, but not across v = j.) The *modified* patches of
+eq. (5) are C¹ across every interior
 patch border on any manifold and for any control points: on each interior side the interface control points are
 dropped, the index set is {−1, 1, 2, 4} (−1 and 4 being the last inner points of the neighbouring patches), and
 
@@ -32,7 +34,7 @@ see the same points with the same weights *and* the same weight derivatives, hen
 - ``evaluation="casteljau"``: the 2-D De Casteljau has no C¹ variant; the composite surface uses plain patches and
   is **C⁰ only** (C¹ on R^d, where it equals the others).
 
-``BezierSurface(..., c1=False)`` gives the plain (C⁰) composite for "karcher" and "tensor" too, for comparison.
+``BezierSurface(..., c1=False)`` gives the plain composite for "karcher" and "tensor" too, for comparison.
 
 The control points come from three tangent vectors per node (`surface_control`): the 3×3 block around p_ij is
 built so that each form interpolates p_ij exactly — for "karcher" b_{3i+a,3j+b} = exp_{p_ij}(aX + bY + abZ) (p_ij is
@@ -101,29 +103,40 @@ def weighted_mean(manifold, points, weights, start, start_step=None):
     remaining error (≤ 2ρ|step_k|) below it. start_step (N,): the size of the gradient step that produced `start`,
     if it was one (see `_chart_start`). On a flat space, the weighted average."""
     if manifold.is_flat:
-        return np.einsum("nk,nkd->nd", weights, points)
+        return _weighted_sum(weights, points)
     x = np.array(start, dtype=float)
-    active = np.arange(len(x))
+    active = None  # all samples
     # The previous step sizes (inf: none yet, no rate to predict from).
     previous = np.full(len(x), np.inf) if start_step is None else np.asarray(start_step, dtype=float)
     for _ in range(KARCHER_MAX_ITER):
-        xa = x[active]
+        xa = x if active is None else x[active]
         step = weighted_log_sum(manifold, xa, points, weights)
         size = np.sqrt(np.einsum("nt,nt->n", step, step))
-        x[active] = manifold.exp(xa, step)
+        if active is None:
+            x = manifold.exp(xa, step)
+        else:
+            x[active] = manifold.exp(xa, step)
         predicted = np.isfinite(previous) & (size < 0.5 * previous) & (2.0 * size * size <= KARCHER_TOL * previous)
         keep = (size > KARCHER_TOL) & ~predicted
         if not keep.any():
             return x
         if not keep.all():
-            active, points, weights, size = active[keep], points[keep], weights[keep], size[keep]
+            active = np.flatnonzero(keep) if active is None else active[keep]
+            points, weights, size = points[keep], weights[keep], size[keep]
         previous = size
     warnings.warn(
-        f"surface: {len(active)} Karcher means did not converge in {KARCHER_MAX_ITER} iterations",
+        f"surface: {len(x) if active is None else len(active)} Karcher means did not converge in "
+        f"{KARCHER_MAX_ITER} iterations",
         RuntimeWarning,
         stacklevel=3,
     )
     return x
+
+
+def _weighted_sum(weights, vectors):
+    """Σ_k w_k v_k for weights (N, K) and vectors (N, K, T) (as a stack of 1 × K products: several times faster
+    than the equivalent einsum)."""
+    return (weights[:, None, :] @ vectors)[:, 0]
 
 
 def weighted_log_sum(manifold, x, points, weights):
@@ -133,7 +146,7 @@ def weighted_log_sum(manifold, x, points, weights):
     fused = getattr(manifold, "weighted_log_sum", None)
     if fused is not None:
         return fused(x, points, weights)
-    return np.einsum("nk,nkt->nt", weights, manifold.log(x[:, None, :], points))
+    return _weighted_sum(weights, manifold.log(x[:, None, :], points))
 
 
 def _nearest_corner(t1, t2):
@@ -143,27 +156,21 @@ def _nearest_corner(t1, t2):
 def _chart_start(manifold, corner, logs, weights):
     """A starting point for the Karcher mean: the weighted tangent average exp_c(Σ w_k log_c b_k) in the chart of a
     corner c (N, d), logs (N, K, T) = log_c b_k — one gradient step from c. Returns it and the step size."""
-    step = np.einsum("nk,nkt->nt", weights, logs)
+    step = _weighted_sum(weights, logs)
     return manifold.exp(corner, step), np.sqrt(np.einsum("nt,nt->n", step, step))
 
 
-def _tensor(manifold, points, t1, t2, c1_flags=None, first_level=None):
-    """Tensorized De Casteljau: points (N, K1, K2, d), first in t1 along each column, then in t2.
-
-    c1_flags (low1, high1, low2, high2), booleans (N,): replace the first/last point by the geodesic midpoint of its
-    two neighbours (the modified construction). first_level: the prepared first level along t1, if precomputed
-    (then `points` is not used for the t1 curves)."""
+def _tensor(manifold, first_level, t1, t2, low=None, high=None):
+    """Tensorized De Casteljau from the prepared first level in t1 of every column (`Manifold.geodesic_prepare` of
+    consecutive points, arrays (N, K2, K1−1, ...)): the curves in t1, then De Casteljau in t2 of their values. With
+    low / high (booleans (N,)), the first / last curve value is first replaced by the geodesic midpoint of its two
+    neighbours (the modified C¹ construction, index sets {−1, 1, ...} / {..., 2, 4})."""
     M = manifold
-    if first_level is None:
-        columns = np.swapaxes(points, 1, 2)  # (N, K2, K1, d)
-        if c1_flags is not None:
-            columns = _midpoint_ends(M, columns, c1_flags[0], c1_flags[1])
-        first_level = M.geodesic_prepare(columns[:, :, :-1], columns[:, :, 1:])
     k2 = first_level[0].shape[1]
     curves = casteljau(M, first_level, np.broadcast_to(t1[:, None], (len(t1), k2)))  # (N, K2, d)
-    if c1_flags is not None:
-        curves = _midpoint_ends(M, curves, c1_flags[2], c1_flags[3])
-    if curves.shape[1] == 1:
+    if low is not None:
+        curves = _midpoint_ends(M, curves, low, high)
+    if k2 == 1:
         return curves[:, 0]
     return casteljau(M, M.geodesic_prepare(curves[:, :-1], curves[:, 1:]), t2)
 
@@ -235,6 +242,8 @@ def bezier_patch(manifold, control_points, t1, t2, *, evaluation="karcher"):
     k1, k2 = cps.shape[:2]
     corners = cps[[0, -1]][:, [0, -1]]  # (2, 2, d)
     logs = M.log(corners[:, :, None, None], cps[None, None]).reshape(2, 2, k1 * k2, -1)
+    columns = np.swapaxes(cps, 0, 1)  # (K2, K1, d): De Casteljau in t1 along each column
+    first_level = M.geodesic_prepare(columns[:, :-1], columns[:, 1:])
     out = np.empty((f1.size, M.point_dim))
     for start in range(0, f1.size, BLOCK):
         s1, s2 = f1[start : start + BLOCK], f2[start : start + BLOCK]
@@ -246,7 +255,7 @@ def bezier_patch(manifold, control_points, t1, t2, *, evaluation="karcher"):
             x0, size0 = _chart_start(M, corners[ci, cj], logs[ci, cj], w)
             value = weighted_mean(M, points.reshape(n, k1 * k2, -1), w, x0, size0)
         elif evaluation == "tensor":
-            value = _tensor(M, points, s1, s2)
+            value = _tensor(M, tuple(np.broadcast_to(a, (n,) + a.shape) for a in first_level), s1, s2)
         else:
             value = _casteljau_2d(M, points, s1, s2)
         out[start : start + n] = value
@@ -259,7 +268,7 @@ class BezierSurface:
 
     control_points: (3m−2, 3n−2, d), b_{3i,3j} the node (i, j); patch (i, j) uses rows 3i−1…3i+4 and columns
     3j−1…3j+4 (the {−1, 1, 2, 4} sets) for the C¹ forms, rows 3i…3i+3 and columns 3j…3j+3 for the plain ones.
-    evaluation: "karcher" (C¹), "tensor" (C¹) or "casteljau" (C⁰); c1=False: plain patches (C⁰) for all forms.
+    evaluation: "karcher" (C¹), "tensor" (C¹) or "casteljau" (C⁰); c1=False: plain patches for all forms.
 
     surface(u, v): u in [0, m−1], v in [0, n−1], broadcasting -> (..., d). A dense grid given as u (k, 1) and
     v (1, l) (or surface.on_grid(u, v) with 1-D u, v) shares the work along rows where the form allows it
@@ -291,9 +300,12 @@ class BezierSurface:
         # Each patch's corners (p, 2 (u) × 2 (v)) and its control points seen from them (the Karcher start charts).
         corners = np.stack([self.nodes[a : m - 1 + a, b : n - 1 + b] for a in (0, 1) for b in (0, 1)], axis=2)
         self._corners = corners.reshape(patches * 4, d)
-        logs = M.log(self._corners.reshape(patches, 4, 1, d), self._sets[:, None])  # (P, 4, 16, T)
-        self._check_spread(logs, what)
-        self._logs = logs.reshape(patches * 4, 16, -1)
+        self._logs = None
+        if not M.is_flat:
+            logs = M.log(self._corners.reshape(patches, 4, 1, d), self._sets[:, None])  # (P, 4, 16, T)
+            self._check_spread(logs, what)
+            if evaluation == "karcher":
+                self._logs = logs.reshape(patches * 4, 16, -1)
         self._row_level = None
         if evaluation == "tensor":
             # For every patch row i and every column l of the control grid: the 4 points of the patch's rows in
@@ -317,10 +329,11 @@ class BezierSurface:
         reach = np.sqrt(np.einsum("...t,...t->...", logs, logs)).max(axis=-1).min(axis=-1)  # (P,)
         bad = reach >= limit
         if bad.any():
-            i, j = divmod(int(np.argmax(bad)), self.shape[1] - 1)
+            first = int(np.argmax(bad))
+            i, j = divmod(first, self.shape[1] - 1)
             raise ManifoldError(
                 f"{what}: the patch between nodes ({i}, {j}) and ({i + 1}, {j + 1}) is too large: its control points "
-                f"reach {reach[bad].max():.3g} rad from its corners (the limit for a unique mean is {limit:.3g}); "
+                f"reach {reach[first]:.3g} rad from its corners (the limit for a unique mean is {limit:.3g}); "
                 "the data change too much between neighbouring nodes, add rows or columns in between"
             )
 
@@ -398,14 +411,15 @@ class BezierSurface:
             ).reshape(len(u), 16)
             points = self._sets[patch]
             if M.is_flat:
-                return np.einsum("nk,nkd->nd", weights, points)
+                return _weighted_sum(weights, points)
             chart = 4 * patch + 2 * (t1 > 0.5) + (t2 > 0.5)
             start, size = _chart_start(M, self._corners[chart], self._logs[chart], weights)
             return weighted_mean(M, points, weights, start, size)
         if self.evaluation == "tensor":
             first_level = tuple(a[i[:, None], self._cols[j]] for a in self._row_level)  # (N, 4 cols, 3, ...)
-            flags = (None, None, self._low_v[j], self._high_v[j]) if self.c1 else None
-            return _tensor(M, None, t1, t2, flags, first_level)
+            if self.c1:
+                return _tensor(M, first_level, t1, t2, self._low_v[j], self._high_v[j])
+            return _tensor(M, first_level, t1, t2)
         return _casteljau_2d(M, self._sets[patch].reshape(len(u), 4, 4, -1), t1, t2)
 
     def _tensor_rows(self, u, j, t2):

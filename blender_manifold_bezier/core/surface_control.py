@@ -35,8 +35,8 @@ import numpy as np
 from . import hermite
 from .manifold import ManifoldError
 
-CG_TOL = 1e-12
-CG_MAX_ITER = 2000
+CG_TOL = 1e-10
+CG_MAX_ITER = 1000
 
 
 # --- natural (tensorized) construction -------------------------------------------------------------------------
@@ -128,7 +128,8 @@ _CORNERS = ((0, 0), (1, 0), (0, 1), (1, 1))
 
 
 def _block_layout():
-    """(coef (4q, 2, 2, 3), K (16, 16) in owner-block order, rs (4q, 2, 2, 2) the (r, s) of each block entry)."""
+    """(coef (4q, 2, 2, 3): the offsets (a, b, ab) of each owner's 4 control points, K (16, 16) in owner-block
+    order)."""
     coef = np.zeros((4, 2, 2, 3))
     rs = np.zeros((4, 2, 2, 2), dtype=int)
     for q, (qa, qb) in enumerate(_CORNERS):
@@ -140,10 +141,10 @@ def _block_layout():
     k = patch_energy_matrix()
     flat_r, flat_s = rs[..., 0].reshape(-1), rs[..., 1].reshape(-1)
     k16 = k[flat_r[:, None], flat_s[:, None], flat_r[None, :], flat_s[None, :]]
-    return coef, k16, rs
+    return coef, k16
 
 
-_COEF, _K16, _RS = _block_layout()
+_COEF, _K16 = _block_layout()
 _COEF4 = _COEF.reshape(4, 4, 3)  # (owner q, its 4 points (a', b'), X/Y/Z)
 # K on the node vectors: Kc[(q, k), (q', k')] = Σ C[q a' b', k] K16[(q a' b'), (q' a'' b'')] C[q' a'' b'', k'].
 _C = np.zeros((16, 12))
