@@ -6,11 +6,6 @@ A 200 × 200 grid of points on S² (a smooth sheet over ~80° × 140°), evaluat
 samples per patch (3185² ≈ 10.1 M samples). Prints the construction time (natural and optimal control points), the
 evaluation time of each form, and its ratio to a bare vectorized slerp of the same number of point pairs (the cost
 floor of *one* geodesic per sample; a Karcher-mean sample costs at least 16 logs and an exp).
-
-Also measured, marked "proposed": the same evaluation with a fused `weighted_log_sum(x, points, weights)` (Σ w_k
-log_x b_k in one pass) attached to the manifold instance — the hook `surface.weighted_log_sum` picks up when a
-manifold provides it. The two prototypes below (S², SO(3)) are candidates for `Sphere` / `SO3`; the script checks
-that they agree with the generic path.
 """
 
 import argparse
@@ -23,34 +18,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from blender_manifold_bezier.core import SO3, Sphere  # noqa: E402
-from blender_manifold_bezier.core import quaternion as quat  # noqa: E402
+from blender_manifold_bezier.core import Sphere  # noqa: E402
 from blender_manifold_bezier.core import surface as surface_module  # noqa: E402
 from blender_manifold_bezier.core.surface import interpolate_surface  # noqa: E402
-
-
-# --- prototypes of a fused Σ w_k log_x b_k (proposed for sphere.py / so3.py) ---------------------------------------
-def _unit_sphere_log_sum(x, points, weights):
-    """Σ_k w_k log_x b_k on the unit sphere (any dimension), for points already on x's side: with c_k = <x, b_k>,
-    log_x b_k = (θ_k / sin θ_k)(b_k − c_k x), so the sum is Σ f_k b_k − (Σ f_k c_k) x with f_k = w_k θ_k / sin θ_k.
-    sin θ = sqrt(1 − c²) loses accuracy only where θ/sin θ ≈ 1 anyway (the vector b − c x is formed exactly)."""
-    c = (points @ x[:, :, None])[..., 0]
-    s = np.sqrt(np.maximum(1.0 - c * c, 0.0))
-    theta = np.arctan2(s, c)
-    zero = s == 0.0
-    f = weights * np.where(zero, 1.0, theta / np.where(zero, 1.0, s))
-    return (f[:, None, :] @ points)[:, 0] - (f * c).sum(axis=1)[:, None] * x
-
-
-def sphere_weighted_log_sum(x, points, weights):
-    return _unit_sphere_log_sum(x, points, weights)
-
-
-def so3_weighted_log_sum(x, points, weights):
-    """SO(3): fold each b_k to x's side of S³, sum the S³ logs, then body rotation vector ω = 2 vec(x* ⊗ v)."""
-    sign = np.where((points @ x[:, :, None])[..., 0] < 0.0, -1.0, 1.0)
-    v = _unit_sphere_log_sum(x, points * sign[..., None], weights)
-    return 2.0 * quat.multiply(quat.conjugate(x), v)[..., 1:]
 
 
 # --- baseline --------------------------------------------------------------------------------------------------------
@@ -118,14 +88,6 @@ def main():
         print(f"evaluate, evaluation={evaluation!r:10}: {seconds:6.2f} s  = {seconds / base:5.1f} × baseline  "
               f"({seconds / samples * 1e9:.0f} ns per sample)")
 
-    # The proposed fused hook, attached to this instance only.
-    M.weighted_log_sum = sphere_weighted_log_sum
-    seconds, values = timed(lambda: surface(u[:, None], u[None, :]))
-    print(f"evaluate, evaluation='karcher' with the proposed fused weighted_log_sum: {seconds:6.2f} s  = "
-          f"{seconds / base:5.1f} × baseline (max difference to the generic path "
-          f"{np.abs(values - results['karcher']).max():.1e})")
-    del M.weighted_log_sum
-
     threads = surface_module.THREADS
     surface_module.THREADS = 1
     part = u[: u.size // 4]
@@ -133,16 +95,6 @@ def main():
     surface_module.THREADS = threads
     many, _ = timed(lambda: surface(part[:, None], u[None, :]))
     print(f"threads: a quarter of the samples takes {one:.2f} s on one thread, {many:.2f} s with the default")
-
-    # The SO(3) prototype against the generic SO(3) path (correctness only).
-    R = SO3()
-    rotations = quat.from_rotvec(0.3 * sheet(12))
-    s3 = interpolate_surface(R, rotations)
-    uu = np.linspace(0, 11, 300)
-    generic = s3(uu[:, None], uu[None, :])
-    R.weighted_log_sum = so3_weighted_log_sum
-    fused = s3(uu[:, None], uu[None, :])
-    print(f"SO(3) prototype: max difference to the generic path {np.abs(fused - generic).max():.1e}")
 
 
 if __name__ == "__main__":

@@ -15,23 +15,22 @@ KARCHER_MAX_ITER = 60
 
 
 def bernstein(degree, s, order=0):
-    """Bernstein weights B_k(s), k = 0..degree, as (..., degree+1), or their `order`-th derivative in s."""
-    s = np.asarray(s, dtype=float)[..., None]
-    k = np.arange(degree + 1)
-
-    def basis(deg, j):
-        if deg < 0:
-            return np.zeros(np.broadcast_shapes(s.shape, j.shape))
-        valid = (j >= 0) & (j <= deg)
-        jj = np.clip(j, 0, deg)
-        coef = np.array([comb(deg, int(i)) for i in np.atleast_1d(jj)]).reshape(jj.shape)
-        return np.where(valid, coef * s**jj * (1.0 - s) ** (deg - jj), 0.0)
-
-    if order == 0:
-        return basis(degree, k)
+    """Bernstein weights B_k(s), k = 0..degree, as (..., degree+1), or their first derivative in s (order=1)."""
+    s = np.asarray(s, dtype=float)
     if order == 1:
-        return degree * (basis(degree - 1, k - 1) - basis(degree - 1, k))
-    raise ValueError("bernstein: only order 0 and 1 are provided")
+        if degree == 0:
+            return np.zeros(s.shape + (1,))
+        lower = bernstein(degree - 1, s)
+        zero = np.zeros(s.shape + (1,))
+        return degree * (np.concatenate((zero, lower), axis=-1) - np.concatenate((lower, zero), axis=-1))
+    if order != 0:
+        raise ValueError("bernstein: only order 0 and 1 are provided")
+    r = 1.0 - s
+    if degree == 3:  # the hot case, written out
+        return np.stack((r * r * r, 3.0 * s * r * r, 3.0 * s * s * r, s * s * s), axis=-1)
+    k = np.arange(degree + 1)
+    coef = np.array([comb(degree, int(i)) for i in k], dtype=float)
+    return coef * s[..., None] ** k * r[..., None] ** (degree - k)
 
 
 def casteljau(manifold, level_one, s):
@@ -58,31 +57,48 @@ def casteljau_jvp(manifold, control_points, s, ds):
     return points[..., 0, :], velocities[..., 0, :]
 
 
-def weighted_mean(manifold, points, weights, start):
-    """The weighted Karcher mean argmin_x Σ w_k d²(x, b_k) (MATH.md §1b), vectorized over leading axes.
+def weighted_mean(manifold, points, weights, start, start_step=None):
+    """The weighted Karcher mean argmin_x Σ_k w_k d²(x, b_k) (MATH.md §1b), vectorized over leading axes.
 
     points (..., K, d), weights (..., K) non-negative summing to 1, start (..., d). Riemannian gradient steps
-    x ← exp_x(Σ w_k log_x b_k); only samples not yet converged are updated."""
-    x = np.array(start, dtype=float)
-    flat_x = x.reshape(-1, x.shape[-1])
-    flat_b = np.broadcast_to(points, x.shape[:-1] + points.shape[-2:]).reshape((-1,) + points.shape[-2:])
-    flat_w = np.broadcast_to(weights, x.shape[:-1] + weights.shape[-1:]).reshape(-1, weights.shape[-1])
-    active = np.arange(len(flat_x))
+    x ← exp_x(Σ w_k log_x b_k), which converge linearly; a sample stops when its step is below KARCHER_TOL, or when
+    the observed rate ρ = |step_k| / |step_{k−1}| < ½ predicts a remaining error (≤ 2ρ|step_k|) below it.
+    start_step (...,): the size of the gradient step that produced `start`, if it was one. On a flat space, the
+    weighted average."""
+    start = np.asarray(start, dtype=float)
+    lead, d = start.shape[:-1], start.shape[-1]
+    k = np.shape(points)[-2]
+    points = np.broadcast_to(points, lead + (k, d)).reshape(-1, k, d)
+    weights = np.broadcast_to(weights, lead + (k,)).reshape(-1, k)
+    if manifold.is_flat:
+        return weighted_sum(weights, points).reshape(lead + (d,))
+    x = start.reshape(-1, d).copy()
+    active = np.arange(len(x))
+    # The previous step sizes (inf: none yet, no rate to predict from).
+    previous = np.full(len(x), np.inf) if start_step is None else np.asarray(start_step, dtype=float).reshape(-1)
     for _ in range(KARCHER_MAX_ITER):
-        xa = flat_x[active]
-        step = np.einsum("nk,nkd->nd", flat_w[active], manifold.log(xa[:, None, :], flat_b[active]))
-        size = np.linalg.norm(step, axis=-1)
-        flat_x[active] = manifold.exp(xa, step)
-        active = active[size > KARCHER_TOL]
-        if len(active) == 0:
-            break
-    else:
-        warnings.warn(
-            f"weighted Karcher mean: {len(active)} samples did not converge in {KARCHER_MAX_ITER} iterations",
-            RuntimeWarning,
-            stacklevel=2,
-        )
-    return flat_x.reshape(x.shape)
+        step = manifold.weighted_log_sum(x[active], points, weights)
+        size = np.sqrt(np.einsum("nt,nt->n", step, step))
+        x[active] = manifold.exp(x[active], step)
+        predicted = np.isfinite(previous) & (size < 0.5 * previous) & (2.0 * size * size <= KARCHER_TOL * previous)
+        keep = (size > KARCHER_TOL) & ~predicted
+        if not keep.any():
+            return x.reshape(lead + (d,))
+        if not keep.all():
+            active, points, weights, size = active[keep], points[keep], weights[keep], size[keep]
+        previous = size
+    warnings.warn(
+        f"weighted Karcher mean: {len(active)} samples did not converge in {KARCHER_MAX_ITER} iterations",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return x.reshape(lead + (d,))
+
+
+def weighted_sum(weights, vectors):
+    """Σ_k w_k v_k for weights (N, K) and vectors (N, K, T) (as a stack of 1 × K products: several times faster
+    than the equivalent einsum)."""
+    return (weights[:, None, :] @ vectors)[:, 0]
 
 
 def bezier(manifold, control_points, s, *, evaluation="casteljau"):

@@ -47,6 +47,11 @@ class Manifold:
         """(exp_p v, its ambient derivative along the tangent variation dv), p fixed."""
         raise NotImplementedError
 
+    def weighted_log_sum(self, x, points, weights):
+        """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the
+        weighted Karcher cost, the one primitive the means spend their time in (fused by curved spaces)."""
+        return (weights[:, None, :] @ self.log(x[:, None, :], points))[:, 0]
+
     def mean_velocity(self, x, points, weights, dweights):
         """d/dt of the weighted Karcher mean x(t) of fixed `points` (..., K, d) whose weights (..., K) move at rate
         dweights (implicit differentiation of Σ w_k log_x b_k = 0); ambient coordinates."""
@@ -154,6 +159,11 @@ class Euclidean(Manifold):
 
     def exp_jvp(self, p, v, dv):
         return p + v, np.array(dv, dtype=float)
+
+    def weighted_log_sum(self, x, points, weights):
+        """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the
+        weighted Karcher cost, the one primitive the means spend their time in (fused by curved spaces)."""
+        return (weights[:, None, :] @ self.log(x[:, None, :], points))[:, 0]
 
     def mean_velocity(self, x, points, weights, dweights):
         return np.einsum("...k,...kd->...d", dweights, points)

@@ -67,6 +67,11 @@ class SO3(Manifold):
         x, dx = sg.exp_jvp(_IDENTITY, _pure(v), _pure(dv))
         return quat.multiply(p, x), quat.multiply(p, dx)
 
+    def weighted_log_sum(self, x, points, weights):
+        # Fold each b_k to x's side of S³, sum the S³ logs, then the body rotation vector ω = 2 vec(x* ⊗ v).
+        aligned, _ = _aligned(x[:, None, :], points)
+        return 2.0 * quat.multiply(quat.conjugate(x), sg.weighted_log_sum(x, aligned, weights))[..., 1:]
+
     def mean_velocity(self, x, points, weights, dweights):
         # On aligned representatives the SO(3) mean is the S³ mean (distances are halved, minimizers unchanged).
         aligned, _ = _aligned(x[..., None, :], points)

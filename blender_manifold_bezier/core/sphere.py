@@ -42,6 +42,9 @@ class Sphere(Manifold):
     def exp_jvp(self, p, v, dv):
         return sg.exp_jvp(p, v, dv)
 
+    def weighted_log_sum(self, x, points, weights):
+        return sg.weighted_log_sum(x, points, weights)
+
     def mean_velocity(self, x, points, weights, dweights):
         return sg.weighted_mean_velocity(x, points, weights, dweights)
 

@@ -135,6 +135,18 @@ def rotation_taking(p, u, theta):
     return np.eye(k) + (c - 1.0) * (pp + uu) + s * (up - np.swapaxes(up, -1, -2))
 
 
+def weighted_log_sum(x, points, weights):
+    """Σ_k w_k log_x b_k for x (N, k), points (N, K, k), weights (N, K): with c_k = <x, b_k>, log_x b_k =
+    (θ_k / sin θ_k)(b_k − c_k x), so the sum is Σ f_k b_k − (Σ f_k c_k) x with f_k = w_k θ_k / sin θ_k, in one pass.
+    sin θ = sqrt(1 − c²) is inaccurate only where θ / sin θ ≈ 1 anyway (and b − c x is formed exactly)."""
+    c = (points @ x[:, :, None])[..., 0]
+    s = np.sqrt(np.maximum(1.0 - c * c, 0.0))
+    theta = np.arctan2(s, c)
+    zero = s == 0.0
+    f = weights * np.where(zero, 1.0, theta / np.where(zero, 1.0, s))
+    return (f[:, None, :] @ points)[:, 0] - np.sum(f * c, axis=-1)[:, None] * x
+
+
 def _log_differential(x, b):
     """Ambient Jacobians J (..., K, k, k) of x ↦ log_x b_k, for tangent variations of x."""
     c = np.clip(dot(x[..., None, :], b), -1.0, 1.0)

@@ -49,7 +49,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .bezier import casteljau
+from .bezier import bernstein, casteljau, weighted_mean, weighted_sum
 from .manifold import ManifoldError
 from .surface_control import bending_energy, natural_node_vectors, optimal_node_vectors
 
@@ -58,34 +58,15 @@ CONTROLS = ("natural", "optimal")
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
 BLOCK = 2048
-KARCHER_TOL = 1e-13
-KARCHER_MAX_ITER = 60
 #: worker threads for large evaluations (blocks of samples are independent); None: one per CPU, at most 8.
 THREADS = None
 
 
 # --- weights and means -------------------------------------------------------------------------------------------
-def _cubic_bernstein(t):
-    """B_0..B_3 at t (N,) as (N, 4)."""
-    r = 1.0 - t
-    return np.stack((r * r * r, 3.0 * t * r * r, 3.0 * t * t * r, t * t * t), axis=-1)
-
-
-def _bernstein(degree, t):
-    if degree == 3:
-        return _cubic_bernstein(t)
-    from math import comb
-
-    k = np.arange(degree + 1)
-    coef = np.array([comb(degree, int(i)) for i in k], dtype=float)
-    t = t[:, None]
-    return coef * t**k * (1.0 - t) ** (degree - k)
-
-
 def c1_weights(t, low_interior, high_interior):
     """The weights of eq. (5) on the index set {−1, 1, 2, 4} where a side is an interior patch border (boolean
     arrays broadcasting against t), the Bernstein weights of {0, 1, 2, 3} where it is not; (N, 4)."""
-    w = _cubic_bernstein(t)
+    w = bernstein(3, t)
     half0, half3 = 0.5 * w[:, 0], 0.5 * w[:, 3]
     low = np.broadcast_to(low_interior, t.shape)
     high = np.broadcast_to(high_interior, t.shape)
@@ -96,59 +77,6 @@ def c1_weights(t, low_interior, high_interior):
     return w
 
 
-def weighted_mean(manifold, points, weights, start, start_step=None):
-    """argmin_x Σ_k w_k d²(x, b_k) for points (N, K, d), weights (N, K) (non-negative, summing to 1), from start
-    (N, d). Riemannian gradient steps x ← exp_x(Σ w_k log_x b_k) (MATH.md §1b), which converge linearly; a sample
-    stops when its step is below KARCHER_TOL, or when the observed rate ρ = |step_k|/|step_{k−1}| < ½ predicts a
-    remaining error (≤ 2ρ|step_k|) below it. start_step (N,): the size of the gradient step that produced `start`,
-    if it was one (see `_chart_start`). On a flat space, the weighted average."""
-    if manifold.is_flat:
-        return _weighted_sum(weights, points)
-    x = np.array(start, dtype=float)
-    active = None  # all samples
-    # The previous step sizes (inf: none yet, no rate to predict from).
-    previous = np.full(len(x), np.inf) if start_step is None else np.asarray(start_step, dtype=float)
-    for _ in range(KARCHER_MAX_ITER):
-        xa = x if active is None else x[active]
-        step = weighted_log_sum(manifold, xa, points, weights)
-        size = np.sqrt(np.einsum("nt,nt->n", step, step))
-        if active is None:
-            x = manifold.exp(xa, step)
-        else:
-            x[active] = manifold.exp(xa, step)
-        predicted = np.isfinite(previous) & (size < 0.5 * previous) & (2.0 * size * size <= KARCHER_TOL * previous)
-        keep = (size > KARCHER_TOL) & ~predicted
-        if not keep.any():
-            return x
-        if not keep.all():
-            active = np.flatnonzero(keep) if active is None else active[keep]
-            points, weights, size = points[keep], weights[keep], size[keep]
-        previous = size
-    warnings.warn(
-        f"surface: {len(x) if active is None else len(active)} Karcher means did not converge in "
-        f"{KARCHER_MAX_ITER} iterations",
-        RuntimeWarning,
-        stacklevel=3,
-    )
-    return x
-
-
-def _weighted_sum(weights, vectors):
-    """Σ_k w_k v_k for weights (N, K) and vectors (N, K, T) (as a stack of 1 × K products: several times faster
-    than the equivalent einsum)."""
-    return (weights[:, None, :] @ vectors)[:, 0]
-
-
-def weighted_log_sum(manifold, x, points, weights):
-    """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the Karcher
-    cost, the one primitive the means spend their time in. Uses `manifold.weighted_log_sum` when the manifold
-    provides a fused version of it."""
-    fused = getattr(manifold, "weighted_log_sum", None)
-    if fused is not None:
-        return fused(x, points, weights)
-    return _weighted_sum(weights, manifold.log(x[:, None, :], points))
-
-
 def _nearest_corner(t1, t2):
     return (t1 > 0.5).astype(int), (t2 > 0.5).astype(int)
 
@@ -156,7 +84,7 @@ def _nearest_corner(t1, t2):
 def _chart_start(manifold, corner, logs, weights):
     """A starting point for the Karcher mean: the weighted tangent average exp_c(Σ w_k log_c b_k) in the chart of a
     corner c (N, d), logs (N, K, T) = log_c b_k — one gradient step from c. Returns it and the step size."""
-    step = _weighted_sum(weights, logs)
+    step = weighted_sum(weights, logs)
     return manifold.exp(corner, step), np.sqrt(np.einsum("nt,nt->n", step, step))
 
 
@@ -250,7 +178,7 @@ def bezier_patch(manifold, control_points, t1, t2, *, evaluation="karcher"):
         n = len(s1)
         points = np.broadcast_to(cps, (n,) + cps.shape)
         if evaluation == "karcher":
-            w = (_bernstein(k1 - 1, s1)[:, :, None] * _bernstein(k2 - 1, s2)[:, None, :]).reshape(n, -1)
+            w = (bernstein(k1 - 1, s1)[:, :, None] * bernstein(k2 - 1, s2)[:, None, :]).reshape(n, -1)
             ci, cj = _nearest_corner(s1, s2)
             x0, size0 = _chart_start(M, corners[ci, cj], logs[ci, cj], w)
             value = weighted_mean(M, points.reshape(n, k1 * k2, -1), w, x0, size0)
@@ -411,7 +339,7 @@ class BezierSurface:
             ).reshape(len(u), 16)
             points = self._sets[patch]
             if M.is_flat:
-                return _weighted_sum(weights, points)
+                return weighted_sum(weights, points)
             chart = 4 * patch + 2 * (t1 > 0.5) + (t2 > 0.5)
             start, size = _chart_start(M, self._corners[chart], self._logs[chart], weights)
             return weighted_mean(M, points, weights, start, size)

@@ -317,20 +317,20 @@ def test_threads_give_identical_results(monkeypatch):
     assert np.array_equal(surface(u[:, None], u[None, :]), serial)
 
 
-def test_a_fused_weighted_log_sum_on_the_manifold_is_used():
-    M = Sphere()
-    grid = sphere_sheet(3, 3, seed=14)
-    u = np.linspace(0, 2, 9)
-    generic = interpolate_surface(M, grid)(u[:, None], u[None])
-    calls = []
+@pytest.mark.parametrize("M", [Sphere(), SO3()], ids=repr)
+def test_fused_weighted_log_sum_equals_the_generic_sum_of_logs(M):
+    """Sphere and SO3 fuse Σ w_k log_x b_k (the Karcher means' inner loop); the generic Manifold version sums logs."""
+    from blender_manifold_bezier.core.manifold import Manifold
 
-    def fused(x, points, weights):
-        calls.append(len(x))
-        return np.einsum("nk,nkt->nt", weights, Sphere().log(x[:, None, :], points))
-
-    M.weighted_log_sum = fused
-    assert np.abs(interpolate_surface(M, grid)(u[:, None], u[None]) - generic).max() < 1e-15
-    assert calls
+    rng = np.random.default_rng(14)
+    x = M.project(rng.standard_normal((50, M.point_dim)))
+    points = M.project(x[:, None, :] + 0.4 * rng.standard_normal((50, 6, M.point_dim)))
+    if isinstance(M, SO3):
+        points[:, ::2] *= -1.0  # q ~ -q
+    weights = rng.random((50, 6))
+    weights /= weights.sum(axis=1, keepdims=True)
+    generic = Manifold.weighted_log_sum(M, x, points, weights)
+    assert np.abs(M.weighted_log_sum(x, points, weights) - generic).max() < 1e-14
 
 
 # --- one patch --------------------------------------------------------------------------------------------------------
