@@ -24,7 +24,7 @@ def solve_block_tridiagonal(lower, diag, upper, rhs):
 def _reduce(lower, diag, upper, rhs):
     n = len(diag)
     if n == 1:
-        return _inverse(diag) @ rhs
+        return _mm(_inverse(diag), rhs)
     # Eliminate the odd unknowns: each odd row gives x_odd in terms of its even neighbours.
     odd = slice(1, None, 2)
     inv_odd = _inverse(diag[odd])
@@ -38,26 +38,37 @@ def _reduce(lower, diag, upper, rhs):
     new_lower = np.zeros_like(even_lo)
     new_upper = np.zeros_like(even_up)
     # Left neighbour (odd row j-1) of even rows j = 2, 4, ...: alpha = lower_j inv(diag_{j-1}).
-    alpha = even_lo[1:] @ inv_odd[: m - 1]
-    new_diag[1:] -= alpha @ upper[odd][: m - 1]
-    new_rhs[1:] -= alpha @ rhs[odd][: m - 1]
-    new_lower[1:] = -(alpha @ lower[odd][: m - 1])
+    alpha = _mm(even_lo[1:], inv_odd[: m - 1])
+    new_diag[1:] -= _mm(alpha, upper[odd][: m - 1])
+    new_rhs[1:] -= _mm(alpha, rhs[odd][: m - 1])
+    new_lower[1:] = -_mm(alpha, lower[odd][: m - 1])
     # Right neighbour (odd row j+1) of even rows j = 0, 2, ... with j + 1 < n.
     k = n_odd
-    beta = even_up[:k] @ inv_odd
-    new_diag[:k] -= beta @ lower[odd]
-    new_rhs[:k] -= beta @ rhs[odd]
-    new_upper[:k] = -(beta @ upper[odd])
+    beta = _mm(even_up[:k], inv_odd)
+    new_diag[:k] -= _mm(beta, lower[odd])
+    new_rhs[:k] -= _mm(beta, rhs[odd])
+    new_upper[:k] = -_mm(beta, upper[odd])
     x_even = _reduce(new_lower, new_diag, new_upper, new_rhs)
     # Back-substitute the odd unknowns.
     right = np.zeros_like(rhs[odd])
     has_right = 2 * np.arange(n_odd) + 2 < n
-    right[has_right] = upper[odd][has_right] @ x_even[1 : 1 + has_right.sum()]
-    x_odd = inv_odd @ (rhs[odd] - lower[odd] @ x_even[:n_odd] - right)
+    right[has_right] = _mm(upper[odd][has_right], x_even[1 : 1 + has_right.sum()])
+    x_odd = _mm(inv_odd, rhs[odd] - _mm(lower[odd], x_even[:n_odd]) - right)
     x = np.empty_like(rhs)
     x[0::2] = x_even
     x[odd] = x_odd
     return x
+
+
+def _mm(a, b):
+    """Stacked matrix products a @ b; for blocks of size <= 2 as broadcast multiply-adds, about twice as fast as
+    numpy's matmul on such tiny matrices."""
+    if a.shape[-1] > 2:
+        return a @ b
+    out = a[..., :, 0, None] * b[..., None, 0, :]
+    for k in range(1, a.shape[-1]):
+        out += a[..., :, k, None] * b[..., None, k, :]
+    return out
 
 
 def _inverse(blocks):
