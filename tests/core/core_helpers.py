@@ -208,3 +208,12 @@ def central_difference(f, x, h):
 def one_sided(f, x, h, side):
     """Second-order one-sided derivative: side=+1 uses x, x+h, x+2h; side=-1 uses x, x-h, x-2h."""
     return side * (-3.0 * f(x) + 4.0 * f(x + side * h) - f(x + 2.0 * side * h)) / (2.0 * h)
+
+
+def sphere_sheet(m, n, seed=0, step=0.3, noise=0.08):
+    """An m × n grid on S²: a latitude/longitude sheet with random jitter."""
+    rng = np.random.default_rng(seed)
+    i, j = np.meshgrid(np.arange(m), np.arange(n), indexing="ij")
+    lat = step * (i - (m - 1) / 2) + noise * rng.standard_normal((m, n))
+    lon = step * (j - (n - 1) / 2) + noise * rng.standard_normal((m, n))
+    return np.stack((np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)), axis=-1)

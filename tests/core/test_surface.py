@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 from blender_manifold_bezier.core import SO3, Euclidean, ManifoldError, Sphere, bezier, interpolate
 from blender_manifold_bezier.core import surface as surface_module
 from blender_manifold_bezier.core.surface import BezierSurface, bezier_patch, interpolate_surface
+from core_helpers import sphere_sheet
 
 EVALUATIONS = ("karcher", "tensor", "casteljau")
 C1_EVALUATIONS = ("karcher", "tensor")
@@ -19,15 +20,6 @@ CONTROLS = ("natural", "optimal")
 
 
 # --- data and independent geometry ----------------------------------------------------------------------------------
-def sphere_sheet(m, n, seed=0, step=0.3, noise=0.08):
-    """An m × n grid on S²: a latitude/longitude sheet with random jitter."""
-    rng = np.random.default_rng(seed)
-    i, j = np.meshgrid(np.arange(m), np.arange(n), indexing="ij")
-    lat = step * (i - (m - 1) / 2) + noise * rng.standard_normal((m, n))
-    lon = step * (j - (n - 1) / 2) + noise * rng.standard_normal((m, n))
-    return np.stack((np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)), axis=-1)
-
-
 def wxyz(rotation):
     return np.roll(rotation.as_quat(), 1, axis=-1)
 

@@ -22,14 +22,7 @@ from blender_manifold_bezier.core.surface_control import (
     natural_node_vectors,
     optimal_node_vectors,
 )
-
-
-def sphere_sheet(m, n, seed=0, step=0.3, noise=0.08):
-    rng = np.random.default_rng(seed)
-    i, j = np.meshgrid(np.arange(m), np.arange(n), indexing="ij")
-    lat = step * (i - (m - 1) / 2) + noise * rng.standard_normal((m, n))
-    lon = step * (j - (n - 1) / 2) + noise * rng.standard_normal((m, n))
-    return np.stack((np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)), axis=-1)
+from core_helpers import sphere_sheet
 
 
 def rotation_sheet(m, n, seed=0):
