@@ -466,6 +466,9 @@ def plan_orientation_surface(options, inputs):
             instance_obj = grid[0, 0]
     if instance_obj is not None and instance_obj.type not in INSTANCE_TYPES:
         raise GeometryError(f"'{instance_obj.name}' is {gr.kind_of(instance_obj)}, which cannot be instanced")
+    if instance_obj is not None and instance_obj.get(gr.TAG_KIND) == KIND_ORIENTATIONS:
+        # It would instance itself (a dependency cycle): its points would carry copies of its own instances.
+        raise GeometryError(f"'{instance_obj.name}' is an orientation surface; choose another object to instance")
     locations = gr.grid_locations(grid)
     rotations = gr.grid_rotations(grid)
     rot_surface = _wrap_core("the rotation surface", lambda: interpolate_surface(SO3(), rotations, **choices))

@@ -342,6 +342,59 @@ def test_replace_then_one_undo_restores_the_keys_bit_identical(ext):
     assert key_snapshot(bpy.data.objects["Rig"]) == before
 
 
+def _action_state(id_data):
+    adt = id_data.animation_data
+    slot = adt.action_slot.identifier if HAS_SLOTS and adt.action_slot else None
+    return adt.action.name, slot, key_snapshot(id_data)
+
+
+def test_new_action_then_one_undo_restores_the_original_assignment(ext):
+    """NEW_ACTION through undo: the original action is assigned again (same slot, same keys, no fake user added),
+    the copy is gone; redo brings the copy back."""
+    rig = new_armature("Rig", ("A",))
+    bone = rig.pose.bones["A"]
+    bone.rotation_mode = "XZY"
+    for frame, q in zip(KEY_FRAMES, smooth_rotations(5, seed=8)):
+        key_rotation(bone, frame, "XZY", q)
+    thing = new_object("Thing", "QUATERNION")
+    for frame, q in zip(KEY_FRAMES, smooth_rotations(5, seed=9)):
+        key_rotation(thing, frame, "QUATERNION", q)
+    # The object, fitted as an object: its own action is copied; the rig is not selected and keeps its action.
+    select_objects(thing)
+    actions_before = sorted(a.name for a in bpy.data.actions)
+    thing_before, rig_before = _action_state(thing), _action_state(rig)
+    assert not bpy.data.actions[thing_before[0]].use_fake_user
+    undo_push()
+    assert run_fit(mode='SMOOTH', target='NEW_ACTION') == {'FINISHED'}
+    thing = bpy.data.objects["Thing"]
+    fitted = _action_state(thing)
+    assert fitted[0] != thing_before[0] and fitted[2] != thing_before[2]
+    assert bpy.data.actions[thing_before[0]].use_fake_user
+    undo()
+    thing, rig = bpy.data.objects["Thing"], bpy.data.objects["Rig"]
+    assert _action_state(thing) == thing_before and _action_state(rig) == rig_before
+    assert sorted(a.name for a in bpy.data.actions) == actions_before
+    assert fitted[0] not in bpy.data.actions
+    assert not bpy.data.actions[thing_before[0]].use_fake_user
+    window = bpy.context.window_manager.windows[0]
+    with bpy.context.temp_override(window=window):
+        assert bpy.ops.ed.redo() == {'FINISHED'}
+    assert _action_state(bpy.data.objects["Thing"]) == fitted
+    assert bpy.data.actions[thing_before[0]].use_fake_user
+
+    # Pose bones: the armature gets a new action; one undo gives the original back.
+    undo()
+    rig = bpy.data.objects["Rig"]
+    enter_pose_mode(rig, {"A"})
+    undo_push("pose mode")
+    assert run_fit(target='NEW_ACTION') == {'FINISHED'}
+    assert _action_state(bpy.data.objects["Rig"])[0] != rig_before[0]
+    undo()
+    assert _action_state(bpy.data.objects["Rig"]) == rig_before
+    assert sorted(a.name for a in bpy.data.actions) == actions_before
+    assert bpy.context.mode == 'POSE'
+
+
 def test_new_action_keeps_the_original_untouched(ext):
     obj = new_object("Thing", "AXIS_ANGLE")
     for frame, q in zip(KEY_FRAMES, smooth_rotations(5, seed=3)):

@@ -138,6 +138,8 @@ def test_bad_input_is_reported_and_changes_nothing():
     _bad("there is no object named 'Nope'", instance="Nope")
     _bad("the instance scale must be positive", scale=0.0)
     _bad("'P_0_0' is an empty object, which cannot be instanced", instance="P_0_0")
+    (surface,) = _outputs()  # the surface made above may not instance itself
+    _bad(f"'{surface.name}' is an orientation surface; choose another object", instance=surface.name)
     select_only(active=None)
     _bad("no grid: select the objects")
     select_only(*objects.ravel()[:-1], active=None)
