@@ -11,11 +11,14 @@
   orientations the C¹ surface on SO(3) interpolates them with (blue, Geometry Nodes instances).
 
 Each scene is built from an empty file with manifold_bezier.sphere_surface / sphere_curve / orientation_surface and
-rendered with Cycles on the CPU (no denoising), so it needs only the bpy module (BLENDER.md §5).
+rendered with Cycles on the CPU (no denoising), so it needs only the bpy module (BLENDER.md §5). Run as a script it
+registers the operators from the repository's source tree; scripts/demo.py imports it and calls use_extension() first,
+so the scenes are built with the *installed* extension instead.
 """
 
 import argparse
 import math
+import struct
 import sys
 import time
 from pathlib import Path
@@ -28,17 +31,37 @@ import bmesh  # noqa: E402
 import numpy as np  # noqa: E402
 from mathutils import Euler, Matrix, Vector  # noqa: E402
 
-from blender_manifold_bezier import geometry_operators  # noqa: E402
-
 RED = (0.85, 0.05, 0.04, 1.0)
 GREEN = (0.05, 0.6, 0.1, 1.0)
 BLUE = (0.05, 0.2, 0.85, 1.0)
 YELLOW = (0.95, 0.75, 0.1, 1.0)
 
 
+#: The installed extension whose operators build the scenes (see use_extension); None: the repository's source tree.
+_extension = None
+
+
+def use_extension(module_name):
+    """Build the scenes with an installed and enabled extension, e.g. "bl_ext.user_default.manifold_bezier", instead of
+    registering the operators from the source tree. A factory reset disables every add-on, so reset() enables it
+    again."""
+    global _extension
+    _extension = module_name
+
+
 # --- scene helpers -----------------------------------------------------------------------------------------------------
 def reset():
     bpy.ops.wm.read_factory_settings(use_empty=True)
+    if _extension is not None:
+        import addon_utils
+
+        errors = []
+        addon_utils.enable(_extension, default_set=True, handle_error=errors.append)
+        if errors or not addon_utils.check(_extension)[1]:
+            raise RuntimeError(f"could not enable {_extension} again after the factory reset: {errors!r}")
+        return
+    from blender_manifold_bezier import geometry_operators
+
     if not hasattr(bpy.types, geometry_operators.MANIFOLD_BEZIER_OT_sphere_curve.__name__):
         geometry_operators.register()  # plain registered classes survive a factory reset; this runs once
 
@@ -182,7 +205,32 @@ def render(path, samples, size):
     scene.view_settings.view_transform = 'Standard'
     start = time.perf_counter()
     bpy.ops.render.render(write_still=True)
+    strip_timing_metadata(path)
     print(f"rendered {path} in {time.perf_counter() - start:.1f} s")
+
+
+def strip_timing_metadata(path):
+    """Drop the PNG text chunks that change from run to run (Date, RenderTime, cycles.*_time), so the same scene
+    gives a byte-identical file (nothing to commit again after re-running the demo)."""
+    data = Path(path).read_bytes()
+    out, position = [data[:8]], 8
+    while position < len(data):
+        (length,) = struct.unpack(">I", data[position:position + 4])
+        chunk = data[position:position + 12 + length]
+        position += 12 + length
+        if chunk[4:8] == b"tEXt":
+            key = chunk[8:8 + length].split(b"\0", 1)[0].decode("latin-1")
+            if key in ("Date", "RenderTime") or key.endswith("_time"):
+                continue
+        out.append(chunk)
+    Path(path).write_bytes(b"".join(out))
+
+
+def save_blend(path):
+    """Save the file as ``path``, replacing an older one without leaving a .blend1 backup beside it."""
+    path = Path(path)
+    path.unlink(missing_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
 
 
 def run(op, **kwargs):
@@ -311,7 +359,7 @@ def main(argv=None):
         SCENES[name]()
         render(args.out_dir / f"render_{name}.png", args.samples, tuple(args.size))
         if args.save_blend:
-            bpy.ops.wm.save_as_mainfile(filepath=str(args.out_dir / f"figure2_{name}.blend"))
+            save_blend(args.out_dir / f"figure2_{name}.blend")
     return 0
 
 

@@ -26,3 +26,17 @@ def test_core_library_example_runs():
     assert abs(np.dot(spline.derivative(1.25), spline(1.25))) < 1e-9  # tangent at the point
     assert spline.control_points.shape == (3, 4, 3)
     assert smooth(np.arange(0.0, 31.0)).shape == (31, 4)
+
+
+def test_surfaces_example_runs():
+    (block,) = _python_blocks("Surfaces")
+    namespace = {}
+    exec(compile(block, "README.md (Surfaces)", "exec"), namespace)
+    grid, surface, optimal = namespace["grid"], namespace["surface"], namespace["optimal"]
+    assert grid.shape == (5, 7, 3)
+    assert np.allclose(surface(2.0, 3.0), grid[2, 3], atol=1e-12)  # it interpolates every node
+    dense = surface(np.linspace(0, 4, 41)[:, None], np.linspace(0, 6, 61)[None, :])
+    assert dense.shape == (41, 61, 3)
+    assert np.allclose(np.linalg.norm(dense, axis=-1), 1.0)
+    assert surface.control_points.shape == (13, 19, 3)
+    assert optimal.energy <= surface.energy
