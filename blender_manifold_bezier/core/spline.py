@@ -1,4 +1,5 @@
-"""C¹ composite cubic Bézier splines on a manifold in real time: interpolation and smoothing (MATH.md §2, §3).
+"""C¹ composite cubic Bézier splines on a manifold in real time, and interpolation (MATH.md §2, §3); smoothing
+(`smoothing.fit`) builds on the same development.
 
 How the control points are found (our construction; MATH.md §3.3 lifts far data into each tangent space instead):
 the data are *developed* along the broken geodesic through them — the consecutive logs δ_i = log_{d_i} d_{i+1} are
