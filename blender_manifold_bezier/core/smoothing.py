@@ -37,12 +37,16 @@ def fit(manifold, points, times=None, *, lam, evaluation="casteljau"):
         return interpolate(manifold, points, times, evaluation=evaluation)
     points, times = _check_data(manifold, points, times)
     spacing = np.diff(times)
-    nodes, velocities = _pass(manifold, spacing, points, points, lam)
+    nodes, velocities, predicted = _pass(manifold, spacing, points, points, lam)
     if not manifold.is_flat:
         value = _objective(manifold, spacing, points, nodes, velocities, lam)
-        for _ in range(MAX_PASSES - 1):
+        # Where the pass's linear model already predicts Φ to RELATIVE_TOL (dense keys, smoothing windows spanning
+        # little curvature: light smoothing of motion capture), no further pass is tried: on noisy SO(3) data the
+        # second pass gained less than this model error (1e-8 for 5e-5, 3e-6 for 2e-4, 3e-4 for 9e-4).
+        passes = 0 if abs(value - predicted) <= RELATIVE_TOL * value else MAX_PASSES - 1
+        for _ in range(passes):
             manifold.check_unique_geodesics(nodes[:-1], nodes[1:], "fitted nodes")
-            trial_nodes, trial_velocities = _pass(manifold, spacing, points, nodes, lam)
+            trial_nodes, trial_velocities, _ = _pass(manifold, spacing, points, nodes, lam)
             trial_value = _objective(manifold, spacing, points, trial_nodes, trial_velocities, lam)
             if not trial_value < value:
                 break
@@ -55,22 +59,32 @@ def fit(manifold, points, times=None, *, lam, evaluation="casteljau"):
 
 
 def _pass(manifold, spacing, points, nodes, lam):
-    """One Gauss-Newton pass: Euclidean smoothing of the data as seen from the developed nodes."""
+    """One Gauss-Newton pass: Euclidean smoothing of the data as seen from the developed nodes. Returns the moved
+    nodes, their velocities and the value of Φ that the pass's linear (developed) model predicts for them."""
     frames, delta = _develop(manifold, nodes)
     targets = _develop_vectors(frames, manifold.log(nodes, points))
     # With e = targets + e', the data term is ‖e'‖² and the steps become δ + Δtargets: the plain smoothing problem.
-    offsets, slopes = hermite.smoothing_offsets_and_slopes(delta + np.diff(targets, axis=0), spacing, lam)
+    steps = delta + np.diff(targets, axis=0)
+    offsets, slopes = hermite.smoothing_offsets_and_slopes(steps, spacing, lam)
+    predicted = np.sum(offsets * offsets) + lam * np.sum(
+        _polygon_energy(steps + np.diff(offsets, axis=0), slopes[:-1], slopes[1:], spacing)
+    )
     moved = manifold.canonical(manifold.exp(nodes, _undevelop(frames, targets + offsets)))
-    return moved, manifold.transport(nodes, moved, _undevelop(frames, slopes))
+    return moved, manifold.transport(nodes, moved, _undevelop(frames, slopes)), predicted
 
 
 def _objective(manifold, spacing, points, nodes, velocities, lam):
-    """Φ(p, v): the data term plus lam times the control-polygon energies."""
+    """Φ(p, v): the data term plus lam times the control-polygon energies, each segment seen from its left node."""
     step = manifold.log(nodes[:-1], nodes[1:])
     right = manifold.transport(nodes[1:], nodes[:-1], velocities[1:])
-    h = spacing[:, None]
-    a, b = h * velocities[:-1] / 3.0, h * right / 3.0
-    u = step - b - 2.0 * a  # second differences of the control polygon (0, a, step - b, step)
-    w = a - step + 2.0 * b
-    energy = np.sum(12.0 / spacing**3 * np.sum(u * u + u * w + w * w, axis=-1))
+    energy = np.sum(_polygon_energy(step, velocities[:-1], right, spacing))
     return np.sum(manifold.dist(nodes, points) ** 2) + lam * energy
+
+
+def _polygon_energy(step, v_left, v_right, spacing):
+    """∫‖γ''‖² of each Euclidean cubic with control points (0, h v₀/3, step − h v₁/3, step) (MATH.md §3.1)."""
+    h = spacing[:, None]
+    a, b = h * v_left / 3.0, h * v_right / 3.0
+    u = step - b - 2.0 * a  # the control polygon's second differences
+    w = a - step + 2.0 * b
+    return 12.0 / spacing**3 * np.sum(u * u + u * w + w * w, axis=-1)
