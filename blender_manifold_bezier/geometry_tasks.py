@@ -200,16 +200,15 @@ def plan_sphere_curve(options, inputs):
     times = None
     if points.times is not None:
         times = gr.check_times(points.times, points.labels)
-    data = unit
-    if o.closed:
-        data = np.concatenate((unit, unit[:1]))
+    if o.closed:  # a periodic spline: C¹ at the seam too; its times close the loop
         times = gr.closed_times(times if times is not None else np.arange(n, dtype=float))
     evaluation = o.evaluation.lower()
     M = Sphere()
+    kw = dict(times=times, periodic=o.closed, evaluation=evaluation)
     if o.smoothing > 0:
-        spline = _wrap_core("the spline", lambda: fit(M, data, times, lam=o.smoothing, evaluation=evaluation))
+        spline = _wrap_core("the spline", lambda: fit(M, unit, lam=o.smoothing, **kw))
     else:
-        spline = _wrap_core("the spline", lambda: interpolate(M, data, times, evaluation=evaluation))
+        spline = _wrap_core("the spline", lambda: interpolate(M, unit, **kw))
     plan = CurvePlan(options=o, sphere_object=sphere_obj, sphere=sphere, points=points, unit_points=unit,
                      distances=distances, spline=spline, name=f"{sphere_obj.name} Curve")
     r = sphere.radius

@@ -10,6 +10,11 @@ Conventions (all methods are vectorized over leading axes, the point or tangent 
 import numpy as np
 
 
+#: relative margin below the injectivity radius within which two points count as joined by no unique geodesic: the
+#: cut locus is ill-conditioned long before it is reached (1e-6 of π is about 0.0002°).
+CUT_LOCUS_MARGIN = 1e-6
+
+
 class ManifoldError(ValueError):
     """Input that a manifold cannot take: off the manifold, non-finite, or no unique geodesic."""
 
@@ -103,16 +108,20 @@ class Manifold:
     def distance_from_manifold(self, points):
         return np.zeros(points.shape[:-1])
 
-    def check_unique_geodesics(self, p, q, what):
-        """Raise where consecutive points have no unique minimizing geodesic (at or near the cut locus)."""
+    def check_unique_geodesics(self, p, q, what, pair_names=None):
+        """Raise where consecutive points have no unique minimizing geodesic (at or near the cut locus).
+
+        The message names the first bad pair as "i and i+1", or as pair_names(i) where given."""
         if not np.isfinite(self.injectivity_radius):
             return
         d = self.dist(p, q)
-        # The cut locus is ill-conditioned long before it is reached: a relative margin of 1e-6 (≈ 0.0002°).
-        far = d >= self.injectivity_radius * (1.0 - 1e-6)
+        far = d >= self.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
         if far.any():
             i = _first_index(far)
-            pair = f"{i} and {i + 1}" if isinstance(i, int) else f"at index {i} and the next one"
+            if pair_names is not None:
+                pair = pair_names(i)
+            else:
+                pair = f"{i} and {i + 1}" if isinstance(i, int) else f"at index {i} and the next one"
             raise ManifoldError(
                 f"{what} {pair} are {self.cut_locus_name} (distance {d[far].max():.6g} rad): "
                 "no unique shortest path joins them; add a point in between"

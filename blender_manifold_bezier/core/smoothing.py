@@ -18,6 +18,7 @@ window spans strongly curved motion (see the README: measured there against a ge
 import numpy as np
 
 from . import hermite
+from .periodic import closed
 from .spline import _check_data, _develop, _develop_vectors, _from_velocities, _undevelop, interpolate
 
 #: Gauss-Newton passes at most, and the relative decrease of Φ below which no further pass is tried (later passes
@@ -26,15 +27,18 @@ MAX_PASSES = 8
 RELATIVE_TOL = 1e-4
 
 
-def fit(manifold, points, times=None, *, lam, evaluation="casteljau"):
+def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau"):
     """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) (on R^d it
     equals scipy.interpolate.make_smoothing_spline(times, points, lam=lam)); lam = 0 interpolates.
-    points (n, d), times (n,) strictly increasing (default 0..n-1)."""
+    points (n, d), times (n,) strictly increasing (default 0..n-1); periodic=True: a closed loop, as in
+    `interpolate` (times then has n+1 entries)."""
     lam = float(lam)
     if not np.isfinite(lam) or lam < 0.0:
         raise ValueError(f"fit: lam must be finite and >= 0, got {lam!r}")
     if lam == 0.0:
-        return interpolate(manifold, points, times, evaluation=evaluation)
+        return interpolate(manifold, points, times, periodic=periodic, evaluation=evaluation)
+    if periodic:
+        return closed(lambda p, t: fit(manifold, p, t, lam=lam, evaluation=evaluation), manifold, points, times, lam)
     points, times = _check_data(manifold, points, times)
     spacing = np.diff(times)
     nodes, velocities, predicted = _pass(manifold, spacing, points, points, lam)

@@ -15,7 +15,8 @@ import numpy as np
 
 from . import hermite
 from .bezier import EVALUATIONS, bernstein, casteljau, casteljau_jvp, weighted_mean
-from .manifold import ManifoldError
+from .manifold import CUT_LOCUS_MARGIN, ManifoldError
+from .periodic import closed
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
 BLOCK = 2048
@@ -136,9 +137,14 @@ class _Packed:
 
 
 # --- construction ------------------------------------------------------------------------------------------------
-def interpolate(manifold, points, times=None, *, evaluation="casteljau"):
+def interpolate(manifold, points, times=None, *, periodic=False, evaluation="casteljau"):
     """The C¹ cubic spline through `points` (n, d) at `times` (n,) (default 0..n-1) minimizing mean square
-    acceleration on R^d: the natural cubic spline there, its development-based counterpart on a manifold."""
+    acceleration on R^d: the natural cubic spline there, its development-based counterpart on a manifold.
+
+    periodic=True: a closed loop, C¹ at the seam too; `points` is the loop without repeating its first point and
+    `times` has n+1 entries, the last one closing the loop (default 0..n); on R^d scipy's periodic cubic spline."""
+    if periodic:
+        return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation), manifold, points, times)
     points, times = _check_data(manifold, points, times)
     frames, delta = _develop(manifold, points)
     slopes = hermite.natural_slopes(delta, np.diff(times))
@@ -236,7 +242,7 @@ def _from_velocities(manifold, times, nodes, velocities, evaluation):
         ),
         axis=1,
     )
-    too_far = legs >= manifold.injectivity_radius * (1.0 - 1e-6)
+    too_far = legs >= manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
     if too_far.any():
         i = int(np.argwhere(too_far)[0, 0])
         raise ManifoldError(

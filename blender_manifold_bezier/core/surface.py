@@ -436,19 +436,9 @@ def _check_grid(manifold, grid):
     # q ~ −q on SO(3): make the first column continuous, then every row from its first point.
     grid[:, 0] = M.canonical(grid[:, 0])
     grid = M.canonical(grid)
-    if np.isfinite(M.injectivity_radius):
-        for axis in (0, 1):
-            a = grid[:-1] if axis == 0 else grid[:, :-1]
-            b = grid[1:] if axis == 0 else grid[:, 1:]
-            far = M.dist(a, b) >= M.injectivity_radius * (1.0 - 1e-6)
-            if far.any():
-                i, j = (int(k) for k in np.argwhere(far)[0])
-                i2, j2 = (i + 1, j) if axis == 0 else (i, j + 1)
-                raise ManifoldError(
-                    f"grid: points ({i}, {j}) and ({i2}, {j2}) are {M.cut_locus_name} (distance "
-                    f"{float(M.dist(grid[i, j], grid[i2, j2])):.6g} rad): no unique shortest path joins them; "
-                    "add a point in between"
-                )
+    # Neighbours along columns, then along rows; the message names both grid points.
+    M.check_unique_geodesics(grid[:-1], grid[1:], "grid: points", lambda ij: f"{ij} and {(ij[0] + 1, ij[1])}")
+    M.check_unique_geodesics(grid[:, :-1], grid[:, 1:], "grid: points", lambda ij: f"{ij} and {(ij[0], ij[1] + 1)}")
     return grid
 
 

@@ -114,6 +114,19 @@ def test_closed_loop(scene, curve_type):
         assert len(co) == 5 * 6  # 5 segments (back to the first point), the repeated point dropped
     assert np.linalg.norm(co - co[0], axis=1)[1:].min() > 1e-3  # the first point appears once
     assert _passes_through(co, CENTRE + 2.0 * directions, 2e-6)
+    if curve_type == 'BEZIER':
+        # The loop is a periodic spline, C¹ at the seam too: the first point's two handles are aligned with it.
+        incoming, outgoing = co[0] - left[0], right[0] - co[0]
+        cosine = incoming @ outgoing / (np.linalg.norm(incoming) * np.linalg.norm(outgoing))
+        assert cosine > 1 - 1e-9
+    else:
+        # No corner at the seam: the turn there is like the turns between its neighbouring samples.
+        def turn(a, b, c):
+            u, w = b - a, c - b
+            return np.arccos(np.clip(u @ w / (np.linalg.norm(u) * np.linalg.norm(w)), -1.0, 1.0))
+        seam = turn(co[-1], co[0], co[1])
+        around = max(turn(co[-2], co[-1], co[0]), turn(co[0], co[1], co[2]))
+        assert seam < 2.0 * around
     obj.data.bevel_depth = 0.0
     assert _on_sphere(evaluated_vertices(obj), CENTRE, 2.0) < 1e-4
 
