@@ -6,7 +6,7 @@ from math import comb
 
 import numpy as np
 
-from .manifold import ManifoldError
+from .manifold import ManifoldError, weighted_sum
 
 EVALUATIONS = ("casteljau", "karcher", "blended")
 
@@ -93,12 +93,6 @@ def weighted_mean(manifold, points, weights, start, start_step=None):
         stacklevel=2,
     )
     return x.reshape(lead + (d,))
-
-
-def weighted_sum(weights, vectors):
-    """Σ_k w_k v_k for weights (N, K) and vectors (N, K, T) (as a stack of 1 × K products: several times faster
-    than the equivalent einsum)."""
-    return (weights[:, None, :] @ vectors)[:, 0]
 
 
 def bezier(manifold, control_points, s, *, evaluation="casteljau"):

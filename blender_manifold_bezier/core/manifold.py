@@ -55,7 +55,7 @@ class Manifold:
     def weighted_log_sum(self, x, points, weights):
         """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the
         weighted Karcher cost, the one primitive the means spend their time in (fused by curved spaces)."""
-        return (weights[:, None, :] @ self.log(x[:, None, :], points))[:, 0]
+        return weighted_sum(weights, self.log(x[:, None, :], points))
 
     def mean_velocity(self, x, points, weights, dweights):
         """d/dt of the weighted Karcher mean x(t) of fixed `points` (..., K, d) whose weights (..., K) move at rate
@@ -169,13 +169,14 @@ class Euclidean(Manifold):
     def exp_jvp(self, p, v, dv):
         return p + v, np.array(dv, dtype=float)
 
-    def weighted_log_sum(self, x, points, weights):
-        """Σ_k w_k log_x b_k (N, T) for x (N, d), points (N, K, d), weights (N, K): minus the gradient of the
-        weighted Karcher cost, the one primitive the means spend their time in (fused by curved spaces)."""
-        return (weights[:, None, :] @ self.log(x[:, None, :], points))[:, 0]
-
     def mean_velocity(self, x, points, weights, dweights):
         return np.einsum("...k,...kd->...d", dweights, points)
+
+
+def weighted_sum(weights, vectors):
+    """Σ_k w_k v_k for weights (N, K) and vectors (N, K, T) (as a stack of 1 × K products: several times faster
+    than the equivalent einsum)."""
+    return (weights[:, None, :] @ vectors)[:, 0]
 
 
 def _first_index(mask):

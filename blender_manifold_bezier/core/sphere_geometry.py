@@ -7,6 +7,8 @@ Formulas: MATH.md §6 and, for the differentials, the Jacobi fields of a space o
 
 import numpy as np
 
+from .manifold import weighted_sum
+
 # Below this angle sin(aθ)/sin(θ) and sin(θ)/θ switch to their Taylor series (exact to double precision there).
 _SMALL = 1e-5
 
@@ -144,7 +146,7 @@ def weighted_log_sum(x, points, weights):
     theta = np.arctan2(s, c)
     zero = s == 0.0
     f = weights * np.where(zero, 1.0, theta / np.where(zero, 1.0, s))
-    return (f[:, None, :] @ points)[:, 0] - np.sum(f * c, axis=-1)[:, None] * x
+    return weighted_sum(f, points) - np.sum(f * c, axis=-1)[:, None] * x
 
 
 def _log_differential(x, b):

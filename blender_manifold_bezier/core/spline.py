@@ -90,16 +90,16 @@ class BezierSpline:
         ds = 1.0 / self._spacing[segment]
         if self.evaluation == "blended":
             return self._blended(segment, s, ds, derivative)
-        x = casteljau(M, self._level_one.take(segment), s) if not derivative else None
-        if self.evaluation == "casteljau" and not derivative:
-            return x
-        cps = self.control_points[segment]
         if derivative:
+            cps = self.control_points[segment]
             if self.evaluation == "casteljau":
                 return casteljau_jvp(M, cps, s, ds)[1]
             x = self._evaluate_block(t, derivative=False)
             return M.mean_velocity(x, cps, bernstein(3, s), bernstein(3, s, order=1) * ds[:, None])
-        return weighted_mean(M, cps, bernstein(3, s), x)
+        x = casteljau(M, self._level_one.take(segment), s)  # the hot path: no gather of the control points
+        if self.evaluation == "casteljau":
+            return x
+        return weighted_mean(M, self.control_points[segment], bernstein(3, s), x)
 
     def _blended(self, segment, s, ds, derivative):
         M = self.manifold
@@ -203,16 +203,10 @@ def _undevelop(frames, vectors):
 
 
 def _prefix_products(matrices, chunk=16):
-    """A_0, A_0 A_1, A_0 A_1 A_2, ... in O(n) work: recursive doubling inside chunks, then each chunk multiplied
-    by the product of all chunks before it (computed the same way, recursively)."""
+    """A_0, A_0 A_1, A_0 A_1 A_2, ... in O(n) work: recursive doubling inside chunks (the tail padded with identity
+    matrices), then each chunk multiplied by the product of all chunks before it (computed the same way)."""
     out = np.array(matrices, dtype=float)
     n, k = len(out), out.shape[-1]
-    if n <= chunk:
-        step = 1
-        while step < n:
-            out[step:] = out[:-step] @ out[step:]
-            step *= 2
-        return out
     padding = (-n) % chunk
     if padding:
         out = np.concatenate((out, np.broadcast_to(np.eye(k), (padding, k, k))))
@@ -221,8 +215,9 @@ def _prefix_products(matrices, chunk=16):
     while step < chunk:
         chunks[:, step:] = chunks[:, :-step] @ chunks[:, step:]
         step *= 2
-    before = _prefix_products(chunks[:-1, -1], chunk)  # product of all chunks up to and including chunk c
-    chunks[1:] = before[:, None] @ chunks[1:]
+    if len(chunks) > 1:
+        before = _prefix_products(chunks[:-1, -1], chunk)  # product of all chunks up to and including chunk c
+        chunks[1:] = before[:, None] @ chunks[1:]
     return chunks.reshape(-1, k, k)[:n]
 
 

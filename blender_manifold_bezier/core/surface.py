@@ -49,8 +49,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .bezier import bernstein, casteljau, weighted_mean, weighted_sum
-from .manifold import ManifoldError
+from .bezier import bernstein, casteljau, weighted_mean
+from .manifold import ManifoldError, weighted_sum
 from .surface_control import bending_energy, natural_node_vectors, optimal_node_vectors
 
 EVALUATIONS = ("karcher", "tensor", "casteljau")
