@@ -149,7 +149,16 @@ class Channels:
     def key_frames(self):
         """Union of the key frames of all indices (channels may be keyed on different frames)."""
         frames = [keys[0] for keys in self._keys if keys is not None and len(keys[0])]
-        return merge_frames(np.concatenate(frames)) if frames else np.zeros(0)
+        if not frames:
+            return np.zeros(0)
+        if all(np.array_equal(f, frames[0]) for f in frames[1:]):
+            return merge_frames(frames[0])  # the usual case: every channel keyed on the same frames
+        return merge_frames(np.concatenate(frames))
+
+    def existing_frames(self, index):
+        """Key frames of index ``index`` as read (None if it has no F-curve)."""
+        keys = self._keys[index]
+        return None if keys is None else keys[0]
 
     def key_range(self):
         frames = self.key_frames()
@@ -165,6 +174,9 @@ class Channels:
                 out[:, index] = self.current[index]
                 continue
             key_frames, key_values = keys
+            if np.array_equal(key_frames, frames):  # sampling a channel on its own keys (mocap): no search
+                out[:, index] = key_values
+                continue
             position = np.clip(np.searchsorted(key_frames, frames), 1, max(len(key_frames) - 1, 1))
             candidates = np.stack((position - 1, np.minimum(position, len(key_frames) - 1)))
             nearest = np.take_along_axis(
@@ -218,14 +230,16 @@ def _read_attributes(points, layout):
 
 class ChannelWrite:
     """Baked keys for one F-curve: ``values`` (k,) at the bake frames, and optional ``slopes`` (k,) per frame for
-    handles along the spline."""
+    handles along the spline; ``existing_frames``: the frames of the F-curve's current keys, if known."""
 
-    def __init__(self, data_path, index, values, slopes=None, group=""):
+    def __init__(self, data_path, index, values, slopes=None, group="", existing_frames=None):
         self.data_path = data_path
         self.index = index
         self.values = np.asarray(values, dtype=float)
         self.slopes = None if slopes is None else np.asarray(slopes, dtype=float)
         self.group = group
+        #: the frames of the F-curve's keys if already read (saves reading them again), else None.
+        self.existing_frames = existing_frames
 
 
 def write_channel(fcurves, groups, frames, write, *, style="AUTO_CLAMPED", keep_outside=True):
@@ -244,7 +258,9 @@ def write_channel(fcurves, groups, frames, write, *, style="AUTO_CLAMPED", keep_
 
     kept_before = kept_after = None
     if keep_outside and len(points):
-        old_frames, _values = read_keys(fcurve)
+        old_frames = write.existing_frames
+        if old_frames is None or len(old_frames) != len(points):
+            old_frames, _values = read_keys(fcurve)
         before = old_frames < frames[0] - FRAME_TOLERANCE
         after = old_frames > frames[-1] + FRAME_TOLERANCE
         if before.any() or after.any():

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotation_modes
-from .core import SO3, Euclidean, fit, interpolate
+from .core import SO3, Euclidean, fit, interpolate, quaternion
 
 #: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
 #: rounding, and two samples that close would make the spline's velocity meaningless.
@@ -79,27 +79,30 @@ def bake_frames(start, end, step):
 
 
 def angular_accelerations(quats, times):
-    """Body angular accelerations (k-2, 3), rad/frame², by central differences on SO(3).
+    """Body angular accelerations (..., k-2, 3), rad/frame², by central differences on SO(3), for quaternions
+    (..., k, 4) sampled at times (k,).
 
     With ω± = log(q_k, q_k±1) (body rotation vectors to the neighbours, h± frames away), the second difference is
-    2 (ω+/h+ + ω-/h-) / (h+ + h-); on uniform samples that is (ω+ + ω-)/h². Nothing here is sign-sensitive."""
+    2 (ω+/h+ + ω-/h-) / (h+ + h-); on uniform samples that is (ω+ + ω-)/h². One log per sample serves both
+    neighbours: log(q_k, q_k-1) = -log(q_k-1, q_k) exactly. Nothing here is sign-sensitive."""
     quats = np.asarray(quats, dtype=float)
     times = np.asarray(times, dtype=float)
-    if len(quats) < 3:
-        return np.zeros((0, 3))
-    h_next = np.diff(times)[1:, None]
-    h_prev = np.diff(times)[:-1, None]
-    to_next = _SO3.log(quats[1:-1], quats[2:])
-    to_prev = _SO3.log(quats[1:-1], quats[:-2])
-    return 2.0 * (to_next / h_next + to_prev / h_prev) / (h_next + h_prev)
+    if quats.shape[-2] < 3:
+        return np.zeros(quats.shape[:-2] + (0, 3))
+    h = np.diff(times)[:, None]
+    steps = _SO3.log(quats[..., :-1, :], quats[..., 1:, :]) / h  # ω_k / h_k, k = 0..K-2
+    return 2.0 * (steps[..., 1:, :] - steps[..., :-1, :]) / (h[1:] + h[:-1])
 
 
 def mean_square_angular_acceleration(quats, times):
-    """Mean of ‖angular acceleration‖² over the interior samples, (rad/frame²)²; NaN with fewer than 3 samples."""
+    """Mean of ‖angular acceleration‖² over the interior samples, (rad/frame²)², per track of quaternions (..., k, 4)
+    (a float for one track); NaN with fewer than 3 samples."""
     acc = angular_accelerations(quats, times)
-    if len(acc) == 0:
-        return float("nan")
-    return float(np.mean(np.sum(acc * acc, axis=1)))
+    if acc.shape[-2] == 0:
+        out = np.full(acc.shape[:-2], np.nan)
+    else:
+        out = np.einsum("...ki,...ki->...", acc, acc) / acc.shape[-2]
+    return float(out) if out.ndim == 0 else out
 
 
 def mean_square_acceleration(points, times):
@@ -121,8 +124,7 @@ class TrackResult:
     values: (k, channels) the baked channel values; samples: (k, d) the spline's points at the frames (unit
     quaternions for rotations, sign-continuous); slopes: (k, channels) their derivative in frames (for Bézier
     handles along the spline) or None; max_deviation: largest distance between the spline and the keys inside the
-    baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation);
-    spline: the core spline (for tests and diagnostics)."""
+    baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation)."""
 
     frames: np.ndarray
     values: np.ndarray
@@ -130,7 +132,6 @@ class TrackResult:
     slopes: object
     max_deviation: float
     lam: float
-    spline: object
 
 
 def _smoothing_lam(times, cutoff_period):
@@ -172,27 +173,57 @@ def fit_rotation_track(times, quats, frames, *, mode, cutoff_period=None, refere
     continuous along the samples and continuing from ``reference`` (a row of values in ``mode``, e.g. the first key).
 
     ValueError (naming ``what``) for bad data: too few keys, non-finite values, keys a half-turn apart."""
-    times, quats = _check_track(times, quats, what)
-    quats = rotation_modes.sign_continuous(rotation_modes.normalize_quaternions(quats))
+    return fit_rotation_tracks(times, np.asarray(quats, dtype=float)[None], frames, modes=[mode],
+                               cutoff_period=cutoff_period, references=[reference], slopes=slopes, whats=[what])[0]
+
+
+def fit_rotation_tracks(times, quats, frames, *, modes, cutoff_period=None, references=None, slopes=False,
+                        whats=None):
+    """`fit_rotation_track` for m tracks keyed at the same ``times`` and baked at the same ``frames``, in one
+    vectorized fit: quats (m, n, 4); modes, references, whats: one per track. Returns m TrackResults; a bad track
+    raises ValueError naming its ``what``."""
+    quats = np.asarray(quats, dtype=float)
+    count = len(quats)
+    whats = list(whats) if whats is not None else ["rotation"] * count
+    references = list(references) if references is not None else [None] * count
+    times = np.asarray(times, dtype=float)
+    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    for what, track, norm in zip(whats, quats, norms):
+        _check_track(times, track, what)
+        if norm.min() < 1e-12:
+            raise ValueError(f"{what}: quaternion {int(np.argmin(norm))} is zero: it is not a rotation")
+    quats = quaternion.sign_continuous(quats / norms[..., None])
     lam = _smoothing_lam(times, cutoff_period)
     try:
         spline = _spline(_SO3, quats, times, lam)
         baked = spline(frames)
-    except ValueError as exc:
-        raise ValueError(f"{what}: {exc}") from exc
-    values = rotation_modes.from_quaternions(baked, mode, reference)
-    baked = rotation_modes.sign_continuous(baked)
+    except ValueError:
+        # Name the track: fit them one by one (only on this error path).
+        for what, track in zip(whats, quats):
+            try:
+                _spline(_SO3, track, times, lam)(frames)
+            except ValueError as exc:
+                raise ValueError(f"{what}: {exc}") from exc
+        raise
     inside = _inside(times, frames)
     # Mocap baked on its own key frames (the usual case): the spline at the keys is already sampled.
     at_keys = baked if np.array_equal(frames, times) else spline(np.clip(times[inside], times[0], times[-1]))
-    deviation = float(np.max(_SO3.dist(at_keys, quats[inside]), initial=0.0))
-    channel_slopes = None
+    deviations = np.max(_SO3.dist(at_keys, quats[:, inside]), axis=-1, initial=0.0)
     if slopes:
         before, after = _slope_offsets(times, frames)
-        values_before = rotation_modes.from_quaternions_near(spline(before), mode, values)
-        values_after = rotation_modes.from_quaternions_near(spline(after), mode, values)
-        channel_slopes = (values_after - values_before) / (after - before)[:, None]
-    return TrackResult(frames, values, baked, channel_slopes, deviation, lam, spline)
+        baked_before, baked_after = spline(before), spline(after)
+    samples = quaternion.sign_continuous(baked)
+    results = []
+    for index in range(count):
+        mode = modes[index]
+        values = rotation_modes.from_quaternions(baked[index], mode, references[index])
+        channel_slopes = None
+        if slopes:
+            values_before = rotation_modes.from_quaternions_near(baked_before[index], mode, values)
+            values_after = rotation_modes.from_quaternions_near(baked_after[index], mode, values)
+            channel_slopes = (values_after - values_before) / (after - before)[:, None]
+        results.append(TrackResult(frames, values, samples[index], channel_slopes, float(deviations[index]), lam))
+    return results
 
 
 def fit_vector_track(times, points, frames, *, cutoff_period=None, slopes=False, what="location"):
@@ -209,4 +240,4 @@ def fit_vector_track(times, points, frames, *, cutoff_period=None, slopes=False,
     deviation = float(np.max(np.linalg.norm(spline(np.clip(times[inside], times[0], times[-1])) - points[inside],
                                             axis=1), initial=0.0))
     channel_slopes = spline.derivative(frames) if slopes else None
-    return TrackResult(frames, values, values, channel_slopes, deviation, lam, spline)
+    return TrackResult(frames, values, values, channel_slopes, deviation, lam)

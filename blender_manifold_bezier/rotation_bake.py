@@ -273,47 +273,94 @@ def _track_plan(channels, settings, scene, owner, summary):
     return TrackPlan(channels, key_frames, frames)
 
 
+#: rotation tracks fitted per vectorized call (the progress counter moves once per call).
+TRACKS_PER_CALL = 20
+
+
 def compute(summary, progress=None):
-    """Fit and sample every planned track (no Blender data is changed). ``progress(done, total)`` is called after
-    each owner. Raises FitError naming the owner for data the core rejects (e.g. keys a half-turn apart)."""
+    """Fit and sample every planned track (no Blender data is changed). ``progress(done, total)`` is called as
+    owners are done. Raises FitError naming the owner for data the core rejects (e.g. keys a half-turn apart).
+
+    Rotation tracks keyed on the same frames and baked on the same frames (a whole armature of motion capture)
+    are fitted together, in one vectorized call per TRACKS_PER_CALL tracks."""
     settings = summary.settings
     cutoff = settings.cutoff_period if settings.mode == "SMOOTH" else None
     slopes = settings.key_style == "SPLINE"
     total = len(summary.plans)
-    for done, owner_plan in enumerate(summary.plans, start=1):
-        label = owner_plan.owner.label
-        mode = owner_plan.owner.rotation_mode
+    groups = {}
+    for owner_plan in summary.plans:
         track = owner_plan.rotation
-        try:
-            key_quats = rotation_modes.to_quaternions(track.channels.sample(track.key_frames), mode)
-            reference = track.channels.sample(track.frames[:1])[0]
-            track.result = fitting.fit_rotation_track(
-                track.key_frames, key_quats, track.frames, mode=mode, cutoff_period=cutoff, reference=reference,
-                slopes=slopes, what=f"{label} ({track.channels.data_path})",
-            )
-            if np.array_equal(track.frames, track.key_frames):
-                # Baking on the key frames: what Blender plays there is the keys themselves.
-                before = key_quats
-            else:
-                before = _played_quaternions(track, mode)
-            owner_plan.accel_before = (
-                float("nan") if before is None else fitting.mean_square_angular_acceleration(before, track.frames)
-            )
-            owner_plan.accel_after = fitting.mean_square_angular_acceleration(track.result.samples, track.frames)
-            if owner_plan.location is not None:
+        with _naming(owner_plan):
+            keys = rotation_modes.to_quaternions(track.channels.sample(track.key_frames), owner_plan.owner.rotation_mode)
+        groups.setdefault((track.key_frames.tobytes(), track.frames.tobytes()), []).append((owner_plan, keys))
+    done = 0
+    for members in groups.values():
+        for start in range(0, len(members), TRACKS_PER_CALL):
+            chunk = members[start : start + TRACKS_PER_CALL]
+            _fit_rotations(chunk, cutoff, slopes)
+            for owner_plan, _keys in chunk:
                 location = owner_plan.location
-                location.result = fitting.fit_vector_track(
-                    location.key_frames, location.channels.sample(location.key_frames), location.frames,
-                    cutoff_period=cutoff, slopes=slopes, what=f"{label} ({location.channels.data_path})",
-                )
-        except ValueError as exc:
-            message = str(exc)
-            if not message.startswith(label):
-                message = f"{label}: {message}"
-            raise FitError(message) from exc
-        if progress is not None:
-            progress(done, total)
+                if location is not None:
+                    with _naming(owner_plan):
+                        location.result = fitting.fit_vector_track(
+                            location.key_frames, location.channels.sample(location.key_frames), location.frames,
+                            cutoff_period=cutoff, slopes=slopes,
+                            what=f"{owner_plan.owner.label} ({location.channels.data_path})",
+                        )
+            done += len(chunk)
+            if progress is not None:
+                progress(done, total)
     return summary
+
+
+def _fit_rotations(chunk, cutoff, slopes):
+    """Fit the rotation tracks of ``chunk`` ((owner plan, key quaternions) pairs sharing key and bake frames) and
+    measure their angular acceleration before and after."""
+    plans = [owner_plan for owner_plan, _keys in chunk]
+    first = plans[0].rotation
+    key_quats = np.stack([keys for _plan, keys in chunk])
+    try:
+        results = fitting.fit_rotation_tracks(
+            first.key_frames, key_quats, first.frames, modes=[p.owner.rotation_mode for p in plans],
+            cutoff_period=cutoff, references=[p.rotation.channels.sample(first.frames[:1])[0] for p in plans],
+            slopes=slopes, whats=[f"{p.owner.label} ({p.rotation.channels.data_path})" for p in plans],
+        )
+    except ValueError as exc:
+        raise FitError(str(exc)) from exc
+    if np.array_equal(first.frames, first.key_frames):
+        # Baking on the key frames: what Blender plays there is the keys themselves.
+        before = fitting.mean_square_angular_acceleration(key_quats, first.frames)
+    else:
+        before = [_played_acceleration(p.rotation, p.owner.rotation_mode) for p in plans]
+    after = fitting.mean_square_angular_acceleration(np.stack([r.samples for r in results]), first.frames)
+    for owner_plan, result, accel_before, accel_after in zip(plans, results, before, after):
+        owner_plan.rotation.result = result
+        owner_plan.accel_before, owner_plan.accel_after = float(accel_before), float(accel_after)
+
+
+class _naming:
+    """Re-raise a ValueError as a FitError that starts with the owner's label."""
+
+    def __init__(self, owner_plan):
+        self.label = owner_plan.owner.label
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, exc, traceback):
+        if kind is not None and issubclass(kind, ValueError):
+            message = str(exc)
+            if not message.startswith(self.label):
+                message = f"{self.label}: {message}"
+            raise FitError(message) from exc
+        return False
+
+
+def _played_acceleration(track, mode):
+    """Mean square angular acceleration of the motion as Blender plays it now at the bake frames (NaN if it passes
+    through a zero quaternion)."""
+    before = _played_quaternions(track, mode)
+    return float("nan") if before is None else fitting.mean_square_angular_acceleration(before, track.frames)
 
 
 def _played_quaternions(track, mode):
@@ -338,6 +385,7 @@ def _writes(owner_plan):
                 animation.ChannelWrite(
                     track.channels.data_path, index, result.values[:, index],
                     None if result.slopes is None else result.slopes[:, index], owner.group_name,
+                    track.channels.existing_frames(index),
                 ),
             ))
     return out

@@ -66,7 +66,7 @@ def normalize_quaternions(quats):
     quats = _as_array(quats, 4, "quaternions")
     if not np.all(np.isfinite(quats)):
         raise ValueError("quaternions contain non-finite values")
-    norms = np.linalg.norm(quats, axis=-1, keepdims=True)
+    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))[..., None]
     if np.any(norms < 1e-12):
         index = np.unravel_index(int(np.argmin(norms)), norms.shape)[0]
         raise ValueError(f"quaternion {index} is zero: it is not a rotation")

@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from blender_manifold_bezier.core import Sphere  # noqa: E402
 from blender_manifold_bezier.core import surface as surface_module  # noqa: E402
+from blender_manifold_bezier.core import threads as threads_module  # noqa: E402
 from blender_manifold_bezier.core.surface import interpolate_surface  # noqa: E402
 
 
@@ -88,11 +89,11 @@ def main():
         print(f"evaluate, evaluation={evaluation!r:10}: {seconds:6.2f} s  = {seconds / base:5.1f} × baseline  "
               f"({seconds / samples * 1e9:.0f} ns per sample)")
 
-    threads = surface_module.THREADS
-    surface_module.THREADS = 1
+    threads = threads_module.THREADS
+    threads_module.THREADS = 1
     part = u[: u.size // 4]
     one, _ = timed(lambda: surface(part[:, None], u[None, :]))
-    surface_module.THREADS = threads
+    threads_module.THREADS = threads
     many, _ = timed(lambda: surface(part[:, None], u[None, :]))
     print(f"threads: a quarter of the samples takes {one:.2f} s on one thread, {many:.2f} s with the default")
 

@@ -82,6 +82,18 @@ class Manifold:
     def transport(self, p, q, v):
         return np.einsum("...ij,...j->...i", self.transport_matrix(p, q), v)
 
+    def transport_matrix_back(self, p, q, v):
+        """Parallel transport T_q → T_p along the geodesic, where v = log_p q is already known."""
+        return self.transport_matrix(q, p)
+
+    def transport_back(self, p, q, v, w):
+        """Parallel transport of w ∈ T_q to T_p along the geodesic, where v = log_p q is already known."""
+        return np.einsum("...ij,...j->...i", self.transport_matrix_back(p, q, v), w)
+
+    def transport_along(self, p, v, w):
+        """Parallel transport of w ∈ T_p to T_{exp_p v} along t ↦ exp_p(t v) (|v| below the injectivity radius)."""
+        return self.transport(p, self.exp(p, v), w)
+
     def canonical(self, points):
         """A representation of a sequence of points (axis -2) that is continuous from one point to the next."""
         return points
@@ -108,13 +120,14 @@ class Manifold:
     def distance_from_manifold(self, points):
         return np.zeros(points.shape[:-1])
 
-    def check_unique_geodesics(self, p, q, what, pair_names=None):
+    def check_unique_geodesics(self, p, q, what, pair_names=None, distances=None):
         """Raise where consecutive points have no unique minimizing geodesic (at or near the cut locus).
 
-        The message names the first bad pair as "i and i+1", or as pair_names(i) where given."""
+        The message names the first bad pair as "i and i+1", or as pair_names(i) where given. Returns the distances
+        d(p, q) (None on a space without a cut locus); ``distances``: the same, if the caller has them."""
         if not np.isfinite(self.injectivity_radius):
-            return
-        d = self.dist(p, q)
+            return None
+        d = self.dist(p, q) if distances is None else distances
         far = d >= self.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
         if far.any():
             i = _first_index(far)
@@ -126,6 +139,7 @@ class Manifold:
                 f"{what} {pair} are {self.cut_locus_name} (distance {d[far].max():.6g} rad): "
                 "no unique shortest path joins them; add a point in between"
             )
+        return d
 
     cut_locus_name = "antipodal"
 
@@ -150,7 +164,7 @@ class Euclidean(Manifold):
         return q - p
 
     def dist(self, p, q):
-        return np.linalg.norm(q - p, axis=-1)
+        return norm(q - p)
 
     def geodesic(self, p, q, t):
         return p + np.asarray(t, dtype=float)[..., None] * (q - p)
@@ -162,6 +176,12 @@ class Euclidean(Manifold):
     def transport(self, p, q, v):
         return np.array(v, dtype=float)
 
+    def transport_back(self, p, q, v, w):
+        return np.array(w, dtype=float)
+
+    def transport_along(self, p, v, w):
+        return np.array(w, dtype=float)
+
     def geodesic_jvp(self, p, dp, q, dq, t, dt):
         t = np.asarray(t, dtype=float)[..., None]
         return p + t * (q - p), dp + t * (dq - dp) + np.asarray(dt, dtype=float)[..., None] * (q - p)
@@ -171,6 +191,12 @@ class Euclidean(Manifold):
 
     def mean_velocity(self, x, points, weights, dweights):
         return np.einsum("...k,...kd->...d", dweights, points)
+
+
+def norm(x, keepdims=False):
+    """Euclidean norms along the last axis (as np.linalg.norm, several times faster on stacks of short vectors)."""
+    out = np.sqrt(np.einsum("...i,...i->...", x, x))
+    return out[..., None] if keepdims else out
 
 
 def weighted_sum(weights, vectors):

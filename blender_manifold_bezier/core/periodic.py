@@ -22,22 +22,23 @@ PAD_LENGTHS = 50
 def closed(construct, manifold, points, times, lam=0.0):
     """construct(points, times) -> open BezierSpline, applied to the unrolled loop; returns one period of it.
 
-    points (n, d), n >= 3, the loop without repeating its first point; times (n+1,) strictly increasing, times[n]
-    being when the loop is back at points[0] (default 0..n)."""
+    points (n, d) (or (..., n, d): several loops sharing the times), n >= 3, the loop without repeating its first
+    point; times (n+1,) strictly increasing, times[n] being when the loop is back at points[0] (default 0..n)."""
     loop = manifold.check_points(points, "points")
-    if loop.ndim != 2 or len(loop) < 3:
+    if loop.ndim < 2 or loop.shape[-2] < 3:
         raise ManifoldError(f"points: a closed spline needs a loop of at least 3 points, got shape {loop.shape}")
-    n = len(loop)
+    n = loop.shape[-2]
     times = np.arange(n + 1, dtype=float) if times is None else np.asarray(times, dtype=float)
     if times.shape != (n + 1,):
         raise ValueError(f"times: a closed spline of {n} points needs {n + 1} times (the last one closes the loop), "
                          f"got shape {times.shape}")
     if not np.isfinite(times).all() or (np.diff(times) <= 0.0).any():
         raise ValueError("times: must be finite and strictly increasing")
-    manifold.check_unique_geodesics(loop[-1:], loop[:1], "points", lambda _: f"{n - 1} and 0 (closing the loop)")
+    manifold.check_unique_geodesics(loop[..., -1:, :], loop[..., :1, :], "points",
+                                    lambda _: f"{n - 1} and 0 (closing the loop)")
     spacing = (times[-1] - times[0]) / n
     pad = PAD_KNOTS + math.ceil(PAD_LENGTHS * (lam / spacing**3) ** 0.25)
     knots = np.arange(-pad, n + pad + 1)
     laps, index = np.divmod(knots, n)
-    spline = construct(loop[index], times[index] + laps * (times[-1] - times[0]))
-    return type(spline)(manifold, times, spline.control_points[pad : pad + n], evaluation=spline.evaluation)
+    spline = construct(loop[..., index, :], times[index] + laps * (times[-1] - times[0]))
+    return type(spline)(manifold, times, spline.control_points[..., pad : pad + n, :, :], evaluation=spline.evaluation)

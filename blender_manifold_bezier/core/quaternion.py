@@ -5,6 +5,8 @@ Rotation vectors (axis * angle, radians) are the tangent coordinates of SO(3) us
 
 import numpy as np
 
+from .manifold import norm
+
 # Below this angle the series forms are used: they are exact to double precision there
 # (the next term is ~ angle**4 / 3840 relative).
 _SMALL_ANGLE = 1e-4
@@ -32,7 +34,7 @@ def conjugate(q):
 def from_rotvec(omega):
     """Exp: rotation vector (..., 3) -> unit quaternion (..., 4)."""
     omega = np.asarray(omega, dtype=float)
-    theta = np.linalg.norm(omega, axis=-1)
+    theta = norm(omega)
     half = 0.5 * theta
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
@@ -49,7 +51,7 @@ def to_rotvec(q):
     sign = np.where(q[..., :1] < 0.0, -1.0, 1.0)
     w = sign[..., 0] * q[..., 0]
     v = sign * q[..., 1:]
-    s = np.linalg.norm(v, axis=-1)
+    s = norm(v)
     phi = np.arctan2(s, w)  # half angle in [0, π/2]
     # 2φ/s is accurate for every s > 0 (atan2 and the norm are); at s = 0 its limit is 2/w.
     zero = s == 0.0
@@ -65,22 +67,55 @@ def rotate(q, x):
     return x + w * t + np.cross(u, t)
 
 
-def rotvec_to_matrix(omega):
-    """Rodrigues: rotation vector (..., 3) -> rotation matrix (..., 3, 3)."""
-    omega = np.asarray(omega, dtype=float)
-    theta = np.linalg.norm(omega, axis=-1)
+def _rodrigues_coefficients(omega):
+    """θ², a = sin θ / θ, b = (1 - cos θ) / θ² and c = cos θ of rotation vectors (..., 3), each (...,)."""
+    t2 = np.einsum("...i,...i->...", omega, omega)
+    theta = np.sqrt(t2)
     small = theta < _SMALL_ANGLE
     safe = np.where(small, 1.0, theta)
-    t2 = theta * theta
     a = np.where(small, 1.0 - t2 / 6.0, np.sin(theta) / safe)
     # (1 - cos θ)/θ² written as 2 (sin(θ/2)/θ)² to avoid the cancellation in 1 - cos θ.
     half_sinc = np.where(small, 0.5 - t2 / 48.0, np.sin(0.5 * theta) / safe)
     b = 2.0 * half_sinc * half_sinc
-    x, y, z = np.moveaxis(omega, -1, 0)
-    zero = np.zeros_like(x)
-    k = np.stack((zero, -z, y, z, zero, -x, -y, x, zero), axis=-1).reshape(omega.shape[:-1] + (3, 3))
-    eye = np.broadcast_to(np.eye(3), k.shape)
-    return eye + a[..., None, None] * k + b[..., None, None] * (k @ k)
+    return a, b, 1.0 - b * t2
+
+
+def rotate_by_rotvec(omega, x):
+    """Rotate vectors x (..., 3) by the rotation vectors omega (..., 3): c x + a ω × x + b (ω·x) ω (Rodrigues)."""
+    omega = np.asarray(omega, dtype=float)
+    a, b, c = _rodrigues_coefficients(omega)
+    wx, wy, wz = np.moveaxis(omega, -1, 0)
+    xx, xy, xz = np.moveaxis(np.asarray(x, dtype=float), -1, 0)
+    along = b * (wx * xx + wy * xy + wz * xz)
+    return np.stack(
+        (
+            c * xx + a * (wy * xz - wz * xy) + along * wx,
+            c * xy + a * (wz * xx - wx * xz) + along * wy,
+            c * xz + a * (wx * xy - wy * xx) + along * wz,
+        ),
+        axis=-1,
+    )
+
+
+def rotvec_to_matrix(omega):
+    """Rodrigues: rotation vector (..., 3) -> rotation matrix (..., 3, 3), as R = c I + a [ω]× + b ω ωᵀ with
+    a = sin θ / θ, b = (1 - cos θ) / θ² and c = cos θ (= 1 - b θ²)."""
+    omega = np.asarray(omega, dtype=float)
+    a, b, c = _rodrigues_coefficients(omega)
+    bw = b[..., None] * omega
+    out = bw[..., :, None] * omega[..., None, :]
+    aw = a[..., None] * omega
+    ax, ay, az = np.moveaxis(aw, -1, 0)
+    out[..., 0, 0] += c
+    out[..., 1, 1] += c
+    out[..., 2, 2] += c
+    out[..., 0, 1] -= az
+    out[..., 1, 0] += az
+    out[..., 0, 2] += ay
+    out[..., 2, 0] -= ay
+    out[..., 1, 2] -= ax
+    out[..., 2, 1] += ax
+    return out
 
 
 def sign_continuous(q):

@@ -17,21 +17,28 @@ window spans strongly curved motion (see the README: measured there against a ge
 
 import numpy as np
 
-from . import hermite
+from . import hermite, threads
+from .manifold import CUT_LOCUS_MARGIN
 from .periodic import closed
-from .spline import _check_data, _develop, _develop_vectors, _from_velocities, _undevelop, interpolate
+from .spline import (_check_data, _columns, _develop, _develop_vectors, _from_velocities, _pair_names, _uncolumns,
+                     _undevelop, interpolate)
 
 #: Gauss-Newton passes at most, and the relative decrease of Φ below which no further pass is tried (later passes
 #: gain far less than the previous one: measured on noisy SO(3) data, 1e-6..3e-4 for the second pass, < 1e-9 after).
 MAX_PASSES = 8
 RELATIVE_TOL = 1e-4
+#: numbers (points × point_dim, all tracks together) per block of tracks fitted on a worker thread: a few tracks of
+#: motion capture, small enough for the temporaries to stay in cache (measured: 2-thread fits of 100 × 10 000
+#: quaternions took 1.7 s in blocks of 5 tracks, 2.5 s as two halves).
+THREAD_BLOCK = 200_000
 
 
 def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau"):
     """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) (on R^d it
     equals scipy.interpolate.make_smoothing_spline(times, points, lam=lam)); lam = 0 interpolates.
-    points (n, d), times (n,) strictly increasing (default 0..n-1); periodic=True: a closed loop, as in
-    `interpolate` (times then has n+1 entries)."""
+    points (n, d), or (..., n, d) for several tracks sharing the times (each fitted on its own, in one vectorized
+    pass); times (n,) strictly increasing (default 0..n-1); periodic=True: a closed loop, as in `interpolate`
+    (times then has n+1 entries)."""
     lam = float(lam)
     if not np.isfinite(lam) or lam < 0.0:
         raise ValueError(f"fit: lam must be finite and >= 0, got {lam!r}")
@@ -39,50 +46,95 @@ def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="castel
         return interpolate(manifold, points, times, periodic=periodic, evaluation=evaluation)
     if periodic:
         return closed(lambda p, t: fit(manifold, p, t, lam=lam, evaluation=evaluation), manifold, points, times, lam)
-    points, times = _check_data(manifold, points, times)
+    points, times, _ = _check_data(manifold, points, times)
     spacing = np.diff(times)
-    nodes, velocities, predicted = _pass(manifold, spacing, points, points, lam)
-    if not manifold.is_flat:
-        value = _objective(manifold, spacing, points, nodes, velocities, lam)
-        # Where the pass's linear model already predicts Φ to RELATIVE_TOL (dense keys, smoothing windows spanning
-        # little curvature: light smoothing of motion capture), no further pass is tried: on noisy SO(3) data the
-        # second pass gained less than this model error (1e-8 for 5e-5, 3e-6 for 2e-4, 3e-4 for 9e-4).
-        passes = 0 if abs(value - predicted) <= RELATIVE_TOL * value else MAX_PASSES - 1
-        for _ in range(passes):
-            manifold.check_unique_geodesics(nodes[:-1], nodes[1:], "fitted nodes")
-            trial_nodes, trial_velocities, _ = _pass(manifold, spacing, points, nodes, lam)
-            trial_value = _objective(manifold, spacing, points, trial_nodes, trial_velocities, lam)
-            if not trial_value < value:
-                break
-            converged = value - trial_value <= RELATIVE_TOL * value
-            nodes, velocities, value = trial_nodes, trial_velocities, trial_value
-            if converged:
-                break
-    manifold.check_unique_geodesics(nodes[:-1], nodes[1:], "fitted nodes")
-    return _from_velocities(manifold, times, nodes, velocities, evaluation)
+    lead = points.shape[:-2]
+    tracks = points.reshape((-1,) + points.shape[-2:])
+    # Tracks are independent: large batches are fitted in blocks of tracks, on worker threads (errors are raised
+    # below, on all tracks at once, so that they name the right track).
+    blocks = min(len(tracks), -(-tracks.size // THREAD_BLOCK))
+    parts = threads.run(lambda part: _fit_tracks(manifold, spacing, part, lam), np.array_split(tracks, blocks))
+    nodes, velocities, step = (np.concatenate(x).reshape(lead + x[0].shape[-2:]) for x in zip(*parts))
+    distances = np.sqrt(np.einsum("...i,...i->...", step, step))
+    distances = manifold.check_unique_geodesics(nodes[..., :-1, :], nodes[..., 1:, :], "fitted nodes",
+                                                _pair_names(nodes), distances)
+    return _from_velocities(manifold, times, nodes, velocities, evaluation, distances)
+
+
+def _fit_tracks(manifold, spacing, points, lam):
+    """Nodes, velocities and the logs between consecutive nodes of the fits of tracks (m, n, d)."""
+    nodes, velocities, data, energy, lifted = _pass(manifold, spacing, points, points, lam)
+    if manifold.is_flat:
+        return nodes, velocities, np.diff(nodes, axis=-2)
+    # On the first pass the data term is known exactly: each node is its data point moved by its lifted offset
+    # (unless an offset wrapped past the injectivity radius).
+    wrapped = np.einsum("...i,...i->...", lifted, lifted) >= manifold.injectivity_radius**2
+    step, value = _objective(manifold, spacing, points, nodes, velocities, lam, data=None if wrapped.any() else data)
+    return _refine(manifold, spacing, points, nodes, velocities, step, value, data + energy, lam)
+
+
+def _refine(manifold, spacing, points, nodes, velocities, step, value, predicted, lam):
+    """Further passes, track by track, for the tracks (m, n, d) whose first pass the linear model did not predict.
+    Returns the nodes, velocities and the logs between consecutive nodes."""
+    # Where the pass's linear model already predicts Φ to RELATIVE_TOL (dense keys, smoothing windows spanning
+    # little curvature: light smoothing of motion capture), no further pass is tried: on noisy SO(3) data the
+    # second pass gained less than this model error (1e-8 for 5e-5, 3e-6 for 2e-4, 3e-4 for 9e-4).
+    active = np.flatnonzero(np.abs(value - predicted) > RELATIVE_TOL * value)
+    nodes, velocities, step = nodes.copy(), velocities.copy(), step.copy()
+    for _ in range(MAX_PASSES - 1):
+        # A track whose nodes came to a cut locus is not refined further (fit then reports it).
+        active = active[_joined(manifold, nodes[active])]
+        if not len(active):
+            break
+        trial_nodes, trial_velocities, *_ = _pass(manifold, spacing, points[active], nodes[active], lam)
+        trial_step, trial_value = _objective(manifold, spacing, points[active], trial_nodes, trial_velocities, lam)
+        better = trial_value < value[active]
+        kept = active[better]
+        converged = value[kept] - trial_value[better] <= RELATIVE_TOL * value[kept]
+        nodes[kept], velocities[kept] = trial_nodes[better], trial_velocities[better]
+        step[kept], value[kept] = trial_step[better], trial_value[better]
+        active = kept[~converged]
+    return nodes, velocities, step
+
+
+def _joined(manifold, nodes):
+    """Per track (m,): whether all its consecutive nodes are joined by unique geodesics."""
+    limit = manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
+    if not np.isfinite(limit):
+        return np.ones(len(nodes), dtype=bool)
+    return np.all(manifold.dist(nodes[..., :-1, :], nodes[..., 1:, :]) < limit, axis=-1)
 
 
 def _pass(manifold, spacing, points, nodes, lam):
     """One Gauss-Newton pass: Euclidean smoothing of the data as seen from the developed nodes. Returns the moved
-    nodes, their velocities and the value of Φ that the pass's linear (developed) model predicts for them."""
+    nodes, their velocities and, per track, the data term and lam times the energy that the pass's linear
+    (developed) model predicts for them, and the lifted offsets."""
     frames, delta = _develop(manifold, nodes)
-    targets = _develop_vectors(frames, manifold.log(nodes, points))
+    first = nodes is points
+    # On the first pass the nodes are the data: their own lifts are zero.
+    targets = 0.0 if first else _develop_vectors(frames, manifold.log(nodes, points))
     # With e = targets + e', the data term is ‖e'‖² and the steps become δ + Δtargets: the plain smoothing problem.
-    steps = delta + np.diff(targets, axis=0)
-    offsets, slopes = hermite.smoothing_offsets_and_slopes(steps, spacing, lam)
-    predicted = np.sum(offsets * offsets) + lam * np.sum(
-        _polygon_energy(steps + np.diff(offsets, axis=0), slopes[:-1], slopes[1:], spacing)
+    steps = delta if first else delta + np.diff(targets, axis=-2)
+    offsets, slopes = (_uncolumns(x, nodes.shape[:-2]) for x in
+                       hermite.smoothing_offsets_and_slopes(_columns(steps), spacing, lam))
+    data = np.einsum("...ni,...ni->...", offsets, offsets)
+    energy = lam * np.sum(
+        _polygon_energy(steps + np.diff(offsets, axis=-2), slopes[..., :-1, :], slopes[..., 1:, :], spacing), axis=-1
     )
-    moved = manifold.canonical(manifold.exp(nodes, _undevelop(frames, targets + offsets)))
-    return moved, manifold.transport(nodes, moved, _undevelop(frames, slopes)), predicted
+    lifted = _undevelop(frames, targets + offsets)
+    moved = manifold.canonical(manifold.exp(nodes, lifted))
+    return moved, manifold.transport_along(nodes, lifted, _undevelop(frames, slopes)), data, energy, lifted
 
 
-def _objective(manifold, spacing, points, nodes, velocities, lam):
-    """Φ(p, v): the data term plus lam times the control-polygon energies, each segment seen from its left node."""
-    step = manifold.log(nodes[:-1], nodes[1:])
-    right = manifold.transport(nodes[1:], nodes[:-1], velocities[1:])
-    energy = np.sum(_polygon_energy(step, velocities[:-1], right, spacing))
-    return np.sum(manifold.dist(nodes, points) ** 2) + lam * energy
+def _objective(manifold, spacing, points, nodes, velocities, lam, data=None):
+    """The logs between consecutive nodes and Φ(p, v) per track: the data term (computed unless given) plus lam
+    times the control-polygon energies, each segment seen from its left node."""
+    step = manifold.log(nodes[..., :-1, :], nodes[..., 1:, :])
+    right = manifold.transport_back(nodes[..., :-1, :], nodes[..., 1:, :], step, velocities[..., 1:, :])
+    energy = np.sum(_polygon_energy(step, velocities[..., :-1, :], right, spacing), axis=-1)
+    if data is None:
+        data = np.sum(manifold.dist(nodes, points) ** 2, axis=-1)
+    return step, data + lam * energy
 
 
 def _polygon_energy(step, v_left, v_right, spacing):

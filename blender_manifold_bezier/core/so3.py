@@ -8,7 +8,7 @@ import numpy as np
 
 from . import quaternion as quat
 from . import sphere_geometry as sg
-from .manifold import Manifold
+from .manifold import Manifold, norm
 
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -59,6 +59,16 @@ class SO3(Manifold):
         # Body-frame parallel transport along p Exp(ω): Ad(Exp(-ω/2)) (MATH.md §6).
         return quat.rotvec_to_matrix(-0.5 * self.log(p, q))
 
+    def transport_matrix_back(self, p, q, v):
+        # The inverse of Ad(Exp(-v/2)).
+        return quat.rotvec_to_matrix(0.5 * v)
+
+    def transport_back(self, p, q, v, w):
+        return quat.rotate_by_rotvec(0.5 * v, w)
+
+    def transport_along(self, p, v, w):
+        return quat.rotate_by_rotvec(-0.5 * v, w)
+
     def geodesic_jvp(self, p, dp, q, dq, t, dt):
         q, sign = _aligned(p, q)
         return sg.slerp_jvp(p, dp, q, sign * dq, t, dt)
@@ -81,10 +91,10 @@ class SO3(Manifold):
         return quat.sign_continuous(points)
 
     def distance_from_manifold(self, points):
-        return np.abs(np.linalg.norm(points, axis=-1) - 1.0)
+        return np.abs(norm(points) - 1.0)
 
     def project(self, points):
-        return points / np.linalg.norm(points, axis=-1, keepdims=True)
+        return points / norm(points, keepdims=True)
 
     def tangent_from_velocity(self, q, dq):
         """Body angular velocity ω = 2 q* ⊗ q̇ of an ambient quaternion velocity."""

@@ -3,7 +3,7 @@
 import numpy as np
 
 from . import sphere_geometry as sg
-from .manifold import Manifold
+from .manifold import Manifold, norm
 
 
 class Sphere(Manifold):
@@ -36,6 +36,11 @@ class Sphere(Manifold):
     def transport_matrix(self, p, q):
         return sg.rotation_taking(p, *sg.great_circle(p, q))
 
+    def transport_matrix_back(self, p, q, v):
+        theta = norm(v)
+        u = v / np.where(theta > 0.0, theta, 1.0)[..., None]
+        return np.swapaxes(sg.rotation_taking(p, u, theta), -1, -2)
+
     def geodesic_jvp(self, p, dp, q, dq, t, dt):
         return sg.slerp_jvp(p, dp, q, dq, t, dt)
 
@@ -49,7 +54,7 @@ class Sphere(Manifold):
         return sg.weighted_mean_velocity(x, points, weights, dweights)
 
     def distance_from_manifold(self, points):
-        return np.abs(np.linalg.norm(points, axis=-1) - 1.0)
+        return np.abs(norm(points) - 1.0)
 
     def project(self, points):
-        return points / np.linalg.norm(points, axis=-1, keepdims=True)
+        return points / norm(points, keepdims=True)

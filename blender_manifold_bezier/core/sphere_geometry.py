@@ -7,7 +7,7 @@ Formulas: MATH.md §6 and, for the differentials, the Jacobi fields of a space o
 
 import numpy as np
 
-from .manifold import weighted_sum
+from .manifold import norm, weighted_sum
 
 # Below this angle sin(aθ)/sin(θ) and sin(θ)/θ switch to their Taylor series (exact to double precision there).
 _SMALL = 1e-5
@@ -18,12 +18,12 @@ def dot(a, b):
 
 
 def _normalize(x):
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+    return x / norm(x, keepdims=True)
 
 
 def exp(p, v):
     """exp_p v = cos‖v‖ p + sinc(‖v‖) v, renormalized."""
-    theta = np.linalg.norm(v, axis=-1)[..., None]
+    theta = norm(v)[..., None]
     return _normalize(np.cos(theta) * p + sinc(theta) * v)
 
 
@@ -61,7 +61,7 @@ def log(p, q):
 
 def dist(p, q):
     """2·atan2(‖p − q‖, ‖p + q‖): accurate near 0 and near π."""
-    return 2.0 * np.arctan2(np.linalg.norm(p - q, axis=-1), np.linalg.norm(p + q, axis=-1))
+    return 2.0 * np.arctan2(norm(p - q), norm(p + q))
 
 
 def slerp(p, q, t, nearest_sign=False):
@@ -116,7 +116,7 @@ def slerp_jvp(p, dp, q, dq, t, dt):
 def exp_jvp(p, v, dv):
     """The point exp_p(v) and its derivative along dv (p fixed): tangential part of dv moves along the geodesic,
     the normal part is scaled by sin θ / θ (the Jacobi field with J(0) = 0, J'(0) = dv⊥)."""
-    theta = np.linalg.norm(v, axis=-1)
+    theta = norm(v)
     u = v / np.where(theta > 0.0, theta, 1.0)[..., None]
     c, s = np.cos(theta)[..., None], np.sin(theta)[..., None]
     x = c * p + s * u
@@ -153,7 +153,7 @@ def _log_differential(x, b):
     """Ambient Jacobians J (..., K, k, k) of x ↦ log_x b_k, for tangent variations of x."""
     c = np.clip(dot(x[..., None, :], b), -1.0, 1.0)
     w = b - c[..., None] * x[..., None, :]
-    theta = np.arctan2(np.linalg.norm(w, axis=-1), c)
+    theta = np.arctan2(norm(w), c)
     small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
     sin = np.sin(safe)

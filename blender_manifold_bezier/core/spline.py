@@ -23,10 +23,11 @@ BLOCK = 2048
 
 
 class BezierSpline:
-    """A C¹ piecewise-cubic Bézier spline on a manifold, parametrized by real time.
+    """A C¹ piecewise-cubic Bézier spline on a manifold, parametrized by real time; or several (tracks) sharing
+    the same knots.
 
-    times: (n,) knots; control_points: (n-1, 4, d), segment i is (p_i, b_i+, b_{i+1}-, p_{i+1}).
-    Call it with times in [times[0], times[-1]]: scalar -> (d,), array (k,) -> (k, d).
+    times: (n,) knots; control_points: (..., n-1, 4, d), segment i is (p_i, b_i+, b_{i+1}-, p_{i+1}), leading axes
+    (if any) index tracks. Call it with times in [times[0], times[-1]]: scalar -> (..., d), array (k,) -> (..., k, d).
     evaluation: "casteljau" (geodesic De Casteljau), "karcher" (Bernstein-weighted Karcher mean; same endpoints
     and endpoint velocities, hence also C¹) or "blended" (the blend of the two tangent-space cubics at the
     segment's ends with weight 3s² - 2s³, JMIV 2019; exactly C¹)."""
@@ -36,17 +37,56 @@ class BezierSpline:
             raise ValueError(f"evaluation must be one of {EVALUATIONS}, got {evaluation!r}")
         self.manifold = manifold
         self.times = np.asarray(times, dtype=float)
-        self.control_points = np.asarray(control_points, dtype=float)
         self.evaluation = evaluation
         self._spacing = np.diff(self.times)
-        self._nodes = np.concatenate((self.control_points[:, 0], self.control_points[-1:, 3]))
-        self._level_one = _Packed(manifold.geodesic_prepare(self.control_points[:, :-1], self.control_points[:, 1:]))
         self._tangent_cubics = None
+        self._level_one = None
+        if control_points is None:  # `_velocity_form` fills in the nodes and velocities instead
+            return
+        self._control_points = np.asarray(control_points, dtype=float)
+        self.tracks = self._control_points.shape[:-3]
+        segments = np.moveaxis(self._control_points, -3, 0)
+        self._nodes = np.concatenate((segments[:, ..., 0, :], segments[-1:, ..., 3, :]))
+
+    @classmethod
+    def _velocity_form(cls, manifold, times, nodes, velocities, evaluation):
+        """The spline with b_i+ = exp_{p_i}(Δ_i v_i / 3), b_{i+1}- = exp_{p_{i+1}}(-Δ_i v_{i+1} / 3) for nodes and
+        velocities (..., n, d) / (..., n, T); the control points are made when first needed (sampling only on the
+        knots, as a bake on the key frames does, never needs them)."""
+        spline = cls(manifold, times, None, evaluation=evaluation)
+        spline.tracks = nodes.shape[:-2]
+        spline._velocities = velocities
+        spline._control_points = None
+        spline._nodes = np.moveaxis(nodes, -2, 0)
+        return spline
+
+    @property
+    def control_points(self):
+        """(..., n-1, 4, d): segment i is (p_i, b_i+, b_{i+1}-, p_{i+1})."""
+        if self._control_points is None:
+            nodes = np.moveaxis(self._nodes, 0, -2)
+            third = (self._spacing / 3.0)[:, None]
+            b_plus = self.manifold.exp(nodes[..., :-1, :], third * self._velocities[..., :-1, :])
+            b_minus = self.manifold.exp(nodes[..., 1:, :], -third * self._velocities[..., 1:, :])
+            self._control_points = np.stack((nodes[..., :-1, :], b_plus, b_minus, nodes[..., 1:, :]), axis=-2)
+        return self._control_points
+
+    @property
+    def _segments(self):
+        """Segment-major control points (segment, *tracks, 4, d), so that one gather per sample serves every track."""
+        return np.moveaxis(self.control_points, -3, 0)
+
+    def _prepared_level_one(self):
+        if self._level_one is None:
+            segments = self._segments
+            self._level_one = _Packed(self.manifold.geodesic_prepare(segments[..., :-1, :], segments[..., 1:, :]))
+        return self._level_one
 
     def __repr__(self):
+        tracks = f", tracks {self.tracks}" if self.tracks else ""
         return (
-            f"BezierSpline({self.manifold!r}, {len(self.times)} knots on [{self.times[0]:g}, {self.times[-1]:g}], "
-            f"evaluation={self.evaluation!r})"
+            f"BezierSpline({self.manifold!r}, {len(self.times)} knots on [{self.times[0]:g}, {self.times[-1]:g}]"
+            f"{tracks}, evaluation={self.evaluation!r})"
         )
 
     # --- evaluation ----------------------------------------------------------------------------------------------
@@ -67,7 +107,7 @@ class BezierSpline:
                 f"spline: evaluation times must lie in [{self.times[0]:g}, {self.times[-1]:g}], "
                 f"got [{flat.min():g}, {flat.max():g}]"
             )
-        out = np.empty((flat.size, self.manifold.point_dim))
+        out = np.empty((flat.size,) + self.tracks + (self.manifold.point_dim,))
         todo = np.arange(flat.size)
         if not derivative:
             # Samples on a knot are the node itself (every evaluation passes through it): no work, and exact.
@@ -78,47 +118,51 @@ class BezierSpline:
         for start in range(0, todo.size, BLOCK):
             block = todo[start : start + BLOCK]
             out[block] = self._evaluate_block(flat[block], derivative)
-        return out.reshape(t.shape + (self.manifold.point_dim,))
+        out = np.moveaxis(out, 0, -2)
+        return out.reshape(self.tracks + t.shape + (self.manifold.point_dim,))
 
     def _locate(self, t):
         segment = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self._spacing) - 1)
-        return segment, (t - self.times[segment]) / self._spacing[segment]
+        s = (t - self.times[segment]) / self._spacing[segment]
+        ds = 1.0 / self._spacing[segment]
+        # One parameter per sample, broadcast over the tracks.
+        track_axes = (1,) * len(self.tracks)
+        return segment, s.reshape(s.shape + track_axes), ds.reshape(ds.shape + track_axes)
 
     def _evaluate_block(self, t, derivative):
         M = self.manifold
-        segment, s = self._locate(t)
-        ds = 1.0 / self._spacing[segment]
+        segment, s, ds = self._locate(t)
         if self.evaluation == "blended":
             return self._blended(segment, s, ds, derivative)
         if derivative:
-            cps = self.control_points[segment]
+            cps = self._segments[segment]
             if self.evaluation == "casteljau":
                 return casteljau_jvp(M, cps, s, ds)[1]
             x = self._evaluate_block(t, derivative=False)
-            return M.mean_velocity(x, cps, bernstein(3, s), bernstein(3, s, order=1) * ds[:, None])
-        x = casteljau(M, self._level_one.take(segment), s)  # the hot path: no gather of the control points
+            return M.mean_velocity(x, cps, bernstein(3, s), bernstein(3, s, order=1) * ds[..., None])
+        x = casteljau(M, self._prepared_level_one().take(segment), s)  # the hot path: no gather of the control points
         if self.evaluation == "casteljau":
             return x
-        return weighted_mean(M, self.control_points[segment], bernstein(3, s), x)
+        return weighted_mean(M, self._segments[segment], bernstein(3, s), x)
 
     def _blended(self, segment, s, ds, derivative):
         M = self.manifold
         if self._tangent_cubics is None:
-            cps = self.control_points
+            cps = self._segments
             # Each segment's control points seen from its left node and from its right node.
-            self._tangent_cubics = (M.log(cps[:, :1], cps), M.log(cps[:, 3:], cps))
+            self._tangent_cubics = (M.log(cps[..., :1, :], cps), M.log(cps[..., 3:, :], cps))
         left_cubic, right_cubic = (c[segment] for c in self._tangent_cubics)
         weights = bernstein(3, s)
-        v_left = np.einsum("nk,nkd->nd", weights, left_cubic)
-        v_right = np.einsum("nk,nkd->nd", weights, right_cubic)
-        left_node = self.control_points[segment, 0]
-        right_node = self.control_points[segment, 3]
+        v_left = np.einsum("...k,...kd->...d", weights, left_cubic)
+        v_right = np.einsum("...k,...kd->...d", weights, right_cubic)
+        left_node = self._segments[segment, ..., 0, :]
+        right_node = self._segments[segment, ..., 3, :]
         blend = s * s * (3.0 - 2.0 * s)
         if not derivative:
             return M.geodesic(M.exp(left_node, v_left), M.exp(right_node, v_right), blend)
-        dweights = bernstein(3, s, order=1) * ds[:, None]
-        left, d_left = M.exp_jvp(left_node, v_left, np.einsum("nk,nkd->nd", dweights, left_cubic))
-        right, d_right = M.exp_jvp(right_node, v_right, np.einsum("nk,nkd->nd", dweights, right_cubic))
+        dweights = bernstein(3, s, order=1) * ds[..., None]
+        left, d_left = M.exp_jvp(left_node, v_left, np.einsum("...k,...kd->...d", dweights, left_cubic))
+        right, d_right = M.exp_jvp(right_node, v_right, np.einsum("...k,...kd->...d", dweights, right_cubic))
         return M.geodesic_jvp(left, d_left, right, d_right, blend, 6.0 * s * (1.0 - s) * ds)[1]
 
 
@@ -145,17 +189,18 @@ def interpolate(manifold, points, times=None, *, periodic=False, evaluation="cas
     `times` has n+1 entries, the last one closing the loop (default 0..n); on R^d scipy's periodic cubic spline."""
     if periodic:
         return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation), manifold, points, times)
-    points, times = _check_data(manifold, points, times)
+    points, times, distances = _check_data(manifold, points, times)
     frames, delta = _develop(manifold, points)
-    slopes = hermite.natural_slopes(delta, np.diff(times))
-    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation)
+    slopes = _uncolumns(hermite.natural_slopes(_columns(delta), np.diff(times)), points.shape[:-2])
+    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation, distances)
 
 
 def _check_data(manifold, points, times):
     points = np.asarray(points, dtype=float)
-    if points.ndim != 2:
-        raise ManifoldError(f"points: expected shape (n, {manifold.point_dim}), got {points.shape}")
-    n = len(points)
+    if points.ndim < 2:
+        raise ManifoldError(f"points: expected shape (n, {manifold.point_dim}) or (..., n, {manifold.point_dim}), "
+                            f"got {points.shape}")
+    n = points.shape[-2]
     if n < 2:
         raise ManifoldError(f"points: need at least 2 points, got {n}")
     points = manifold.canonical(manifold.check_points(points, "points"))
@@ -171,77 +216,102 @@ def _check_data(manifold, points, times):
         i = int(np.argmax(step <= 0.0))
         raise ValueError(f"times: must be strictly increasing, but times[{i + 1}] = {times[i + 1]!r} <= "
                          f"times[{i}] = {times[i]!r}")
-    manifold.check_unique_geodesics(points[:-1], points[1:], "points")
-    return points, times
+    distances = manifold.check_unique_geodesics(points[..., :-1, :], points[..., 1:, :], "points", _pair_names(points))
+    return points, times, distances
+
+
+def _pair_names(points):
+    """Names of a bad pair "i and i+1", with the track first when points hold several tracks (..., n, d)."""
+    if points.ndim == 2:
+        return None
+    return lambda index: f"{index[-1]} and {index[-1] + 1} of track {index[:-1] if len(index) > 2 else index[0]}"
 
 
 def _develop(manifold, points):
-    """Frames Q_j: T_{d_j} → T_{d_0} (parallel transport back along the broken geodesic, (n, T, T) orthogonal;
-    None on a flat space) and the developed differences Q_j log_{d_j} d_{j+1} (n-1, T)."""
-    logs = manifold.log(points[:-1], points[1:])
+    """Frames Q_j: T_{d_j} → T_{d_0} (parallel transport back along the broken geodesic, (..., n, T, T) orthogonal;
+    None on a flat space) and the developed differences Q_j log_{d_j} d_{j+1} (..., n-1, T)."""
+    logs = manifold.log(points[..., :-1, :], points[..., 1:, :])
     if manifold.is_flat:
         return None, logs
-    steps = manifold.transport_matrix(points[1:], points[:-1])  # T_{d_{j+1}} → T_{d_j}
-    frames = np.empty((len(points),) + steps.shape[1:])
-    frames[0] = np.eye(steps.shape[-1])
-    frames[1:] = _prefix_products(steps)
-    return frames, _develop_vectors(frames[:-1], logs)
+    steps = manifold.transport_matrix_back(points[..., :-1, :], points[..., 1:, :], logs)  # T_{d_{j+1}} → T_{d_j}
+    frames = np.empty(points.shape[:-1] + steps.shape[-2:])
+    frames[..., 0, :, :] = np.eye(steps.shape[-1])
+    frames[..., 1:, :, :] = _prefix_products(steps)
+    return frames, _develop_vectors(frames[..., :-1, :, :], logs)
 
 
 def _develop_vectors(frames, vectors):
     """Q_j v_j: tangent vectors at the nodes into the developed frame."""
     if frames is None:
         return vectors
-    return np.einsum("nij,nj->ni", frames, vectors)
+    return np.einsum("...ij,...j->...i", frames, vectors)
 
 
 def _undevelop(frames, vectors):
     """Q_j^T v_j: developed vectors back into their own tangent spaces."""
     if frames is None:
         return vectors
-    return np.einsum("nji,nj->ni", frames, vectors)
+    return np.einsum("...ji,...j->...i", frames, vectors)
 
 
-def _prefix_products(matrices, chunk=16):
-    """A_0, A_0 A_1, A_0 A_1 A_2, ... in O(n) work: recursive doubling inside chunks (the tail padded with identity
-    matrices), then each chunk multiplied by the product of all chunks before it (computed the same way)."""
+def _prefix_products(matrices, chunk=32):
+    """A_0, A_0 A_1, A_0 A_1 A_2, ... along axis -3 of (..., n, k, k), in O(n) work and O(chunk + log n) numpy
+    calls: the running product inside every chunk of `chunk` consecutive matrices at once (one step per position
+    in the chunk), then each chunk multiplied by the product of all chunks before it (computed the same way)."""
     out = np.array(matrices, dtype=float)
-    n, k = len(out), out.shape[-1]
+    lead, n, k = out.shape[:-3], out.shape[-3], out.shape[-1]
+    if n <= chunk:
+        for j in range(1, n):
+            out[..., j, :, :] = out[..., j - 1, :, :] @ out[..., j, :, :]
+        return out
     padding = (-n) % chunk
     if padding:
-        out = np.concatenate((out, np.broadcast_to(np.eye(k), (padding, k, k))))
-    chunks = out.reshape(-1, chunk, k, k)
-    step = 1
-    while step < chunk:
-        chunks[:, step:] = chunks[:, :-step] @ chunks[:, step:]
-        step *= 2
-    if len(chunks) > 1:
-        before = _prefix_products(chunks[:-1, -1], chunk)  # product of all chunks up to and including chunk c
-        chunks[1:] = before[:, None] @ chunks[1:]
-    return chunks.reshape(-1, k, k)[:n]
+        out = np.concatenate((out, np.broadcast_to(np.eye(k), lead + (padding, k, k))), axis=-3)
+    chunks = out.reshape(lead + (-1, chunk, k, k))
+    for j in range(1, chunk):
+        chunks[..., j, :, :] = chunks[..., j - 1, :, :] @ chunks[..., j, :, :]
+    before = _prefix_products(chunks[..., :-1, -1, :, :], chunk)  # product of all chunks up to chunk c
+    chunks[..., 1:, :, :, :] = before[..., None, :, :] @ chunks[..., 1:, :, :, :]
+    return chunks.reshape(lead + (-1, k, k))[..., :n, :, :]
 
 
-def _from_velocities(manifold, times, nodes, velocities, evaluation):
-    """Control points of the velocity form: b_i+ = exp_{p_i}(Δ_i v_i / 3), b_{i+1}- = exp_{p_{i+1}}(-Δ_i v_{i+1} / 3)."""
-    third = (np.diff(times) / 3.0)[:, None]
-    out_leg, in_leg = third * velocities[:-1], -third * velocities[1:]
-    b_plus = manifold.exp(nodes[:-1], out_leg)
-    b_minus = manifold.exp(nodes[1:], in_leg)
-    control_points = np.stack((nodes[:-1], b_plus, b_minus, nodes[1:]), axis=1)
-    # The outer legs are measured before exp (past the injectivity radius exp would wrap them silently).
-    legs = np.stack(
-        (
-            np.linalg.norm(out_leg, axis=-1),
-            manifold.dist(b_plus, b_minus),
-            np.linalg.norm(in_leg, axis=-1),
-        ),
-        axis=1,
-    )
-    too_far = legs >= manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
-    if too_far.any():
-        i = int(np.argwhere(too_far)[0, 0])
-        raise ManifoldError(
-            f"segment {i} (times {times[i]:g} to {times[i + 1]:g}): its control points are too far apart for a "
-            "unique geodesic; the data move too much between these points, add points in between"
-        )
-    return BezierSpline(manifold, times, control_points, evaluation=evaluation)
+def _columns(x):
+    """(..., n, k) -> (n, prod(...) * k): every track's coordinates as columns of one time-major array."""
+    return np.moveaxis(x, -2, 0).reshape(x.shape[-2], -1)
+
+
+def _uncolumns(columns, lead):
+    """The inverse of `_columns`: (n, prod(lead) * k) -> (*lead, n, k)."""
+    return np.moveaxis(columns.reshape((len(columns),) + tuple(lead) + (-1,)), 0, -2)
+
+
+def _from_velocities(manifold, times, nodes, velocities, evaluation, node_distances=None):
+    """The velocity-form spline (`BezierSpline._velocity_form`), after checking that each segment's control points
+    are joined by unique geodesics. node_distances (..., n-1): d(p_i, p_{i+1}) if the caller has them."""
+    limit = manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
+    if np.isfinite(limit):
+        third = np.diff(times) / 3.0
+        # The outer legs are measured before exp (past the injectivity radius exp would wrap them silently); the
+        # middle one is bounded by the triangle inequality, and measured only where that bound is not enough.
+        out_leg = third * np.sqrt(np.einsum("...i,...i->...", velocities[..., :-1, :], velocities[..., :-1, :]))
+        in_leg = third * np.sqrt(np.einsum("...i,...i->...", velocities[..., 1:, :], velocities[..., 1:, :]))
+        if node_distances is None:
+            node_distances = manifold.dist(nodes[..., :-1, :], nodes[..., 1:, :])
+        too_far = (out_leg >= limit) | (in_leg >= limit)
+        unsure = ~too_far & (out_leg + node_distances + in_leg >= limit)
+        if unsure.any():
+            index = np.nonzero(unsure)
+            lead, segment = index[:-1], index[-1]
+            h = third[segment, None]
+            b_plus = manifold.exp(nodes[lead + (segment,)], h * velocities[lead + (segment,)])
+            b_minus = manifold.exp(nodes[lead + (segment + 1,)], -h * velocities[lead + (segment + 1,)])
+            too_far[index] = manifold.dist(b_plus, b_minus) >= limit
+        if too_far.any():
+            index = np.argwhere(too_far)[0]
+            i = int(index[-1])
+            track = f" of track {tuple(int(j) for j in index[:-1])}" if len(index) > 1 else ""
+            raise ManifoldError(
+                f"segment {i}{track} (times {times[i]:g} to {times[i + 1]:g}): its control points are too far apart "
+                "for a unique geodesic; the data move too much between these points, add points in between"
+            )
+    return BezierSpline._velocity_form(manifold, times, nodes, velocities, evaluation)

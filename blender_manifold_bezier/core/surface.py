@@ -43,23 +43,20 @@ geodesic grid: m_b = exp_{p_ij}(bY), b_{3i+a,3j+b} = exp_{m_b}(a·P_{p_ij→m_b}
 midpoints are p_ij.
 """
 
-import os
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from .bezier import bernstein, casteljau, weighted_mean
 from .manifold import ManifoldError, weighted_sum
 from .surface_control import bending_energy, natural_node_vectors, optimal_node_vectors
+from .threads import run, workers
 
 EVALUATIONS = ("karcher", "tensor", "casteljau")
 CONTROLS = ("natural", "optimal")
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
 BLOCK = 2048
-#: worker threads for large evaluations (blocks of samples are independent); None: one per CPU, at most 8.
-THREADS = None
 
 
 # --- weights and means -------------------------------------------------------------------------------------------
@@ -372,21 +369,12 @@ class BezierSurface:
 
 
 def _run(job, starts):
-    """job(start) for every start, on worker threads when there are enough of them."""
-    workers = _workers(len(starts))
-    if workers > 1:
-        with ThreadPoolExecutor(workers) as pool:
-            for _ in pool.map(job, starts):
-                pass
-    else:
-        for start in starts:
-            job(start)
+    """job(start) for every start; blocks of samples are independent, so on worker threads when there are enough."""
+    run(job, starts, blocks_per_worker=4)
 
 
 def _workers(blocks):
-    """Threads for `blocks` independent sample blocks (numpy releases the GIL inside its loops)."""
-    limit = THREADS if THREADS is not None else min(os.cpu_count() or 1, 8)
-    return max(1, min(int(limit), blocks // 4))
+    return workers(blocks, blocks_per_worker=4)
 
 
 def _index_sets(count, c1):

@@ -72,8 +72,8 @@ def test_wrong_shapes(kind, build):
     M, pts = CASES[kind]
     with pytest.raises(ValueError, match=r"points.*shape"):
         build(M, pts[0])  # a single point, 1-D
-    with pytest.raises(ValueError, match=r"points.*shape"):
-        build(M, pts[None])  # 3-D
+    with pytest.raises(ValueError, match=r"points: need at least 2 points"):
+        build(M, pts[:, None])  # 4 tracks of one point each (tracks lead, time is axis -2)
     with pytest.raises(ValueError, match=r"points.*last axis of length %d" % M.point_dim):
         build(M, np.concatenate((pts, pts[:, :1]), axis=1))
     with pytest.raises(ValueError, match=r"points.*last axis of length %d" % M.point_dim):

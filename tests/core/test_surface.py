@@ -10,7 +10,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from blender_manifold_bezier.core import SO3, Euclidean, ManifoldError, Sphere, bezier, interpolate
-from blender_manifold_bezier.core import surface as surface_module
+from blender_manifold_bezier.core import threads as threads_module
 from blender_manifold_bezier.core.surface import BezierSurface, bezier_patch, interpolate_surface
 from core_helpers import sphere_sheet
 
@@ -303,9 +303,9 @@ def test_broadcasting_shapes():
 def test_threads_give_identical_results(monkeypatch):
     surface = interpolate_surface(Sphere(), sphere_sheet(5, 5, seed=13))
     u = np.linspace(0, 4, 140)
-    monkeypatch.setattr(surface_module, "THREADS", 1)
+    monkeypatch.setattr(threads_module, "THREADS", 1)
     serial = surface(u[:, None], u[None, :])
-    monkeypatch.setattr(surface_module, "THREADS", 3)
+    monkeypatch.setattr(threads_module, "THREADS", 3)
     assert np.array_equal(surface(u[:, None], u[None, :]), serial)
 
 

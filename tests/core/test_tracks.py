@@ -1,0 +1,132 @@
+"""Several tracks sharing their times, fitted in one call (points (..., n, d)): each track must come out exactly as
+it does when fitted alone (the single-track path is the one checked against the oracles elsewhere), and errors must
+name the track."""
+
+import numpy as np
+import pytest
+
+from blender_manifold_bezier.core import SO3, Euclidean, ManifoldError, Sphere, fit, interpolate
+
+from core_helpers import EVALUATIONS, random_times, so3_walk, sphere_walk
+
+RNG = np.random.default_rng(20261213)
+
+
+def _tracks(kind, shape, n):
+    """(M, points (*shape, n, d)) of independent walks."""
+    count = int(np.prod(shape))
+    if kind == "so3":
+        walks = [so3_walk(RNG, n, step_range=(0.05, 0.6)) for _ in range(count)]
+        return SO3(), np.array(walks).reshape(shape + (n, 4))
+    if kind == "sphere":
+        walks = [sphere_walk(RNG, n, step_range=(0.05, 0.6)) for _ in range(count)]
+        return Sphere(), np.array(walks).reshape(shape + (n, 3))
+    return Euclidean(2), RNG.standard_normal(shape + (n, 2))
+
+
+BUILDS = {
+    "interpolate": lambda M, p, t: interpolate(M, p, t),
+    "fit light": lambda M, p, t: fit(M, p, t, lam=0.05),
+    # Strong smoothing of curved walks: the tracks need different numbers of refinement passes.
+    "fit strong": lambda M, p, t: fit(M, p, t, lam=5.0),
+    "closed": lambda M, p, t: interpolate(M, p, np.append(t, t[-1] + 1.0), periodic=True),
+}
+
+
+def _tolerance(kind):
+    return 1e-12 if kind != "euclidean" else 1e-11
+
+
+@pytest.mark.parametrize("build", list(BUILDS))
+@pytest.mark.parametrize("kind", ["so3", "sphere", "euclidean"])
+@pytest.mark.parametrize("shape", [(3,), (2, 2)])
+def test_tracks_equal_separate_fits(kind, build, shape):
+    M, points = _tracks(kind, shape, 12)
+    times = random_times(RNG, 12)
+    together = BUILDS[build](M, points, times)
+    assert together.tracks == shape
+    assert together.control_points.shape == shape + (len(together.times) - 1, 4, M.point_dim)
+    flat_points = points.reshape((-1,) + points.shape[-2:])
+    flat_cps = together.control_points.reshape((-1,) + together.control_points.shape[-3:])
+    t = np.concatenate((times, np.linspace(times[0], times[-1], 37)))
+    values = together(t)
+    derivatives = together.derivative(t)
+    assert values.shape == shape + (len(t), M.point_dim)
+    assert derivatives.shape == values.shape
+    for index, track in enumerate(flat_points):
+        alone = BUILDS[build](M, track, times)
+        np.testing.assert_allclose(flat_cps[index], alone.control_points, rtol=0, atol=_tolerance(kind))
+        np.testing.assert_allclose(values.reshape((-1,) + values.shape[-2:])[index], alone(t), rtol=0,
+                                   atol=_tolerance(kind))
+        np.testing.assert_allclose(derivatives.reshape((-1,) + values.shape[-2:])[index], alone.derivative(t),
+                                   rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("evaluation", EVALUATIONS)
+@pytest.mark.parametrize("kind", ["so3", "sphere"])
+def test_every_evaluation_per_track(kind, evaluation):
+    M, points = _tracks(kind, (3,), 9)
+    times = random_times(RNG, 9)
+    together = fit(M, points, times, lam=0.3, evaluation=evaluation)
+    t = np.linspace(times[0], times[-1], 50)
+    for index in range(3):
+        alone = fit(M, points[index], times, lam=0.3, evaluation=evaluation)
+        np.testing.assert_allclose(together(t)[index], alone(t), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(together.derivative(t)[index], alone.derivative(t), rtol=0, atol=1e-9)
+        middle = 0.5 * (times[0] + times[1])  # a scalar time: (tracks, d)
+        np.testing.assert_allclose(together(middle)[index], alone(middle), rtol=0, atol=1e-12)
+
+
+def test_strong_smoothing_refines_only_the_tracks_that_need_it(monkeypatch):
+    """A track whose first pass is already predicted exactly (a fixed-axis spin) and curved tracks that need more
+    passes, in one call: each equals its own fit."""
+    from blender_manifold_bezier.core import smoothing
+
+    M = SO3()
+    n = 30
+    times = np.arange(n, dtype=float)
+    angle = 0.3 * times + 0.05 * RNG.standard_normal(n)
+    spin = np.stack((np.cos(angle / 2), np.zeros(n), np.zeros(n), np.sin(angle / 2)), axis=1)
+    curved = np.array([so3_walk(RNG, n, step_range=(0.3, 0.6)) for _ in range(2)])
+    points = np.concatenate((spin[None], curved))
+    passes = []
+    original = smoothing._pass
+    monkeypatch.setattr(smoothing, "_pass", lambda *a: passes.append(a[2].shape) or original(*a))
+    together = fit(M, points, times, lam=20.0)
+    assert passes[0] == points.shape
+    assert len(passes) > 1 and all(shape[0] < 3 for shape in passes[1:]), passes
+    monkeypatch.setattr(smoothing, "_pass", original)
+    for index in range(3):
+        np.testing.assert_allclose(together.control_points[index], fit(M, points[index], times, lam=20.0).control_points,
+                                   rtol=0, atol=1e-12)
+
+
+def test_errors_name_the_track():
+    M = SO3()
+    points = np.array([so3_walk(RNG, 5, step_range=(0.1, 0.3)) for _ in range(3)])
+    points[2, 3] = [0.0, 1.0, 0.0, 0.0]
+    points[2, 4] = [0.0, 0.0, 1.0, 0.0]  # a half-turn from the previous point
+    with pytest.raises(ManifoldError, match=r"points 3 and 4 of track 2 are a half-turn apart"):
+        interpolate(M, points)
+    bad = np.array([so3_walk(RNG, 5) for _ in range(2)])
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(ManifoldError, match=r"non-finite value at index \(1, 2\)"):
+        fit(M, bad, lam=1.0)
+
+
+def test_threads_give_identical_results(monkeypatch):
+    """A batch large enough to be split among worker threads gives exactly the serial result."""
+    from blender_manifold_bezier.core import smoothing, threads
+
+    M, points = _tracks("so3", (5,), 40)
+    monkeypatch.setattr(smoothing, "THREAD_BLOCK", 2 * 40 * 4)  # two tracks a block
+    monkeypatch.setattr(threads, "THREADS", 1)
+    serial = fit(M, points, lam=2.0)
+    monkeypatch.setattr(threads, "THREADS", 3)
+    calls = []
+    original = smoothing._fit_tracks
+    monkeypatch.setattr(smoothing, "_fit_tracks", lambda M_, h, part, lam: calls.append(len(part)) or original(
+        M_, h, part, lam))
+    threaded = fit(M, points, lam=2.0)
+    assert sorted(calls) == [1, 2, 2]  # 5 tracks in 3 blocks
+    assert np.array_equal(threaded.control_points, serial.control_points)
