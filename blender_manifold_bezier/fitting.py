@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotation_modes
-from .core import SO3, Euclidean, fit, interpolate, quaternion
+from .core import SO3, Euclidean, fit, interpolate, quaternion, threads
+from .core.smoothing import THREAD_BLOCK
 
 #: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
 #: rounding, and two samples that close would make the spline's velocity meaningless.
@@ -124,7 +125,9 @@ class TrackResult:
     values: (k, channels) the baked channel values; samples: (k, d) the spline's points at the frames (unit
     quaternions for rotations, sign-continuous); slopes: (k, channels) their derivative in frames (for Bézier
     handles along the spline) or None; max_deviation: largest distance between the spline and the keys inside the
-    baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation)."""
+    baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation);
+    for rotations, acceleration and key_acceleration: the mean square angular acceleration of the samples (at the
+    frames) and of the keys (at their times), (rad/frame²)²."""
 
     frames: np.ndarray
     values: np.ndarray
@@ -132,6 +135,8 @@ class TrackResult:
     slopes: object
     max_deviation: float
     lam: float
+    acceleration: float = float("nan")
+    key_acceleration: float = float("nan")
 
 
 def _smoothing_lam(times, cutoff_period):
@@ -179,21 +184,33 @@ def fit_rotation_track(times, quats, frames, *, mode, cutoff_period=None, refere
 
 def fit_rotation_tracks(times, quats, frames, *, modes, cutoff_period=None, references=None, slopes=False,
                         whats=None):
-    """`fit_rotation_track` for m tracks keyed at the same ``times`` and baked at the same ``frames``, in one
-    vectorized fit: quats (m, n, 4); modes, references, whats: one per track. Returns m TrackResults; a bad track
-    raises ValueError naming its ``what``."""
+    """`fit_rotation_track` for m tracks keyed at the same ``times`` and baked at the same ``frames``, vectorized
+    over blocks of tracks that run on worker threads: quats (m, n, 4); modes, references, whats: one per track.
+    Returns m TrackResults; a bad track raises ValueError naming its ``what``."""
     quats = np.asarray(quats, dtype=float)
     count = len(quats)
     whats = list(whats) if whats is not None else ["rotation"] * count
     references = list(references) if references is not None else [None] * count
     times = np.asarray(times, dtype=float)
-    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
-    for what, track, norm in zip(whats, quats, norms):
+    for what, track in zip(whats, quats):
         _check_track(times, track, what)
+    lam = _smoothing_lam(times, cutoff_period)
+    per_block = max(1, THREAD_BLOCK // max(quats[0].size, 1))
+    blocks = [slice(start, start + per_block) for start in range(0, count, per_block)]
+    parts = threads.run(
+        lambda block: _fit_rotation_block(times, quats[block], frames, modes[block], references[block], lam, slopes,
+                                          whats[block]),
+        blocks,
+    )
+    return [result for part in parts for result in part]
+
+
+def _fit_rotation_block(times, quats, frames, modes, references, lam, slopes, whats):
+    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
+    for what, norm in zip(whats, norms):
         if norm.min() < 1e-12:
             raise ValueError(f"{what}: quaternion {int(np.argmin(norm))} is zero: it is not a rotation")
     quats = quaternion.sign_continuous(quats / norms[..., None])
-    lam = _smoothing_lam(times, cutoff_period)
     try:
         spline = _spline(_SO3, quats, times, lam)
         baked = spline(frames)
@@ -213,16 +230,18 @@ def fit_rotation_tracks(times, quats, frames, *, modes, cutoff_period=None, refe
         before, after = _slope_offsets(times, frames)
         baked_before, baked_after = spline(before), spline(after)
     samples = quaternion.sign_continuous(baked)
+    accelerations = np.broadcast_to(mean_square_angular_acceleration(samples, frames), len(quats))
+    key_accelerations = np.broadcast_to(mean_square_angular_acceleration(quats, times), len(quats))
     results = []
-    for index in range(count):
-        mode = modes[index]
+    for index, mode in enumerate(modes):
         values = rotation_modes.from_quaternions(baked[index], mode, references[index])
         channel_slopes = None
         if slopes:
             values_before = rotation_modes.from_quaternions_near(baked_before[index], mode, values)
             values_after = rotation_modes.from_quaternions_near(baked_after[index], mode, values)
             channel_slopes = (values_after - values_before) / (after - before)[:, None]
-        results.append(TrackResult(frames, values, samples[index], channel_slopes, float(deviations[index]), lam))
+        results.append(TrackResult(frames, values, samples[index], channel_slopes, float(deviations[index]), lam,
+                                   float(accelerations[index]), float(key_accelerations[index])))
     return results
 
 

@@ -274,7 +274,7 @@ def _track_plan(channels, settings, scene, owner, summary):
 
 
 #: rotation tracks fitted per vectorized call (the progress counter moves once per call).
-TRACKS_PER_CALL = 20
+TRACKS_PER_CALL = 50
 
 
 def compute(summary, progress=None):
@@ -318,7 +318,7 @@ def _fit_rotations(chunk, cutoff, slopes):
     measure their angular acceleration before and after."""
     plans = [owner_plan for owner_plan, _keys in chunk]
     first = plans[0].rotation
-    key_quats = np.stack([keys for _plan, keys in chunk])
+    key_quats = np.stack([keys for _plan, keys in chunk])  # (tracks, keys, 4)
     try:
         results = fitting.fit_rotation_tracks(
             first.key_frames, key_quats, first.frames, modes=[p.owner.rotation_mode for p in plans],
@@ -327,15 +327,14 @@ def _fit_rotations(chunk, cutoff, slopes):
         )
     except ValueError as exc:
         raise FitError(str(exc)) from exc
-    if np.array_equal(first.frames, first.key_frames):
-        # Baking on the key frames: what Blender plays there is the keys themselves.
-        before = fitting.mean_square_angular_acceleration(key_quats, first.frames)
-    else:
-        before = [_played_acceleration(p.rotation, p.owner.rotation_mode) for p in plans]
-    after = fitting.mean_square_angular_acceleration(np.stack([r.samples for r in results]), first.frames)
-    for owner_plan, result, accel_before, accel_after in zip(plans, results, before, after):
+    for owner_plan, result in zip(plans, results):
         owner_plan.rotation.result = result
-        owner_plan.accel_before, owner_plan.accel_after = float(accel_before), float(accel_after)
+        owner_plan.accel_after = result.acceleration
+        if np.array_equal(first.frames, first.key_frames):
+            # Baking on the key frames: what Blender plays there is the keys themselves.
+            owner_plan.accel_before = result.key_acceleration
+        else:
+            owner_plan.accel_before = _played_acceleration(owner_plan.rotation, owner_plan.owner.rotation_mode)
 
 
 class _naming:

@@ -5,7 +5,9 @@
 Keys at non-uniform times, n = 10 … 100 000. Prints fit time, evaluation time for 10⁵ and 10⁶ samples, and ratios
 against (a) a bare vectorized slerp of the same number of pairs, times 6 (the cost floor of one cubic De Casteljau
 sample), and (b) scipy.spatial.transform.RotationSpline on the same keys and samples; and both splines' mean square
-angular acceleration (central differences on SO(3)). Timings are the best of several repeats.
+angular acceleration (central differences on SO(3)). Then smoothing (`fit`) of many tracks sharing their times: one
+call per track against one call for all of them (tracks (m, n, 4)), serial and on worker threads. Timings are the
+best of several repeats.
 """
 
 import argparse
@@ -18,8 +20,9 @@ from scipy.spatial.transform import Rotation, RotationSpline
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from blender_manifold_bezier.core import SO3, interpolate  # noqa: E402
+from blender_manifold_bezier.core import SO3, fit, interpolate  # noqa: E402
 from blender_manifold_bezier.core import quaternion as quat  # noqa: E402
+from blender_manifold_bezier.core import threads  # noqa: E402
 
 
 def best_time(fn, repeats):
@@ -113,6 +116,20 @@ def main():
     theirs = mean_square_angular_acceleration(reference(t).as_quat()[:, [3, 0, 1, 2]], h)
     print(f"\nmean square angular acceleration (rad²/s⁴), {n} keys, h = {h}: ours {ours:.6g}, "
           f"RotationSpline {theirs:.6g}, ratio {ours / theirs:.4f} (target <= 1)")
+
+    # Many tracks sharing their times (an armature's worth of motion capture): one vectorized call.
+    tracks, n = (20, 2000) if args.quick else (100, 10_000)
+    times = np.arange(float(n))
+    q = np.stack([random_keys(n, rng)[1] for _ in range(tracks)])
+    lam = (9.0 / (2 * np.pi)) ** 4  # a 9-frame cutoff period at one key a frame
+    one_by_one, together = best_times([lambda: [fit(SO3(), track, times, lam=lam) for track in q],
+                                       lambda: fit(SO3(), q, times, lam=lam)], max(1, repeats // 2))
+    default_threads, threads.THREADS = threads.THREADS, 1
+    serial = best_time(lambda: fit(SO3(), q, times, lam=lam), max(1, repeats // 2))
+    threads.THREADS = default_threads
+    print(f"\nsmoothing {tracks} tracks x {n} keys: one call per track {one_by_one:.3f} s, one call for all "
+          f"{together:.3f} s on {threads.workers(tracks)} threads ({one_by_one / together:.2f}x faster), "
+          f"{serial:.3f} s on one thread ({one_by_one / serial:.2f}x)")
 
 
 if __name__ == "__main__":

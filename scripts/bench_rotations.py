@@ -15,7 +15,9 @@ shows what happens when it is).
 3. manifold_bezier.fit_rotations (SMOOTH, REPLACE, every frame) runs end to end on all bones: reading the keys,
    fitting, baking and writing them back; its time is measured.
 
-Printed: both times and their ratio (ours / Butterworth; target ≤ 1.5), and for both results the quaternion-norm range
+Printed: both times and their ratio (ours / Butterworth; target ≤ 1.5), the time Blender itself needs to read every
+key and write it back with updated handles (a floor for any bake written from Python), and for both results the
+quaternion-norm range
 of the keys, the maximum and RMS deviation from the noisy keys, the RMS error against the clean motion, and the mean
 square angular acceleration (central differences on SO(3), rad²/frame⁴; Blender normalizes the keys when it plays
 them, so the Butterworth keys are normalized for that measure).
@@ -122,6 +124,22 @@ def read_tracks(rig, action, names, compat, animation):
     return out
 
 
+def io_floor(rig, action, compat):
+    """Seconds to read every key of ``action`` and write it back unchanged with Blender's handle update: the part of
+    any bake that is Blender's own work, whatever computes the values."""
+    compat.assign_action(rig, action, compat.slot_identifier(rig))
+    _action, slot = compat.action_and_slot(rig)
+    fcurves, _groups = compat.fcurves_and_groups(action, slot)
+    start = time.perf_counter()
+    for fcurve in fcurves:
+        points = fcurve.keyframe_points
+        co = np.empty(2 * len(points), dtype=np.float32)
+        points.foreach_get("co", co)
+        points.foreach_set("co", co)
+        fcurve.update()
+    return time.perf_counter() - start
+
+
 def graph_editor_override():
     import bpy
 
@@ -217,7 +235,10 @@ def main():
     else:
         cutoff = calibrate_cutoff(butter_bone_deviation[:bones].max(), frames, noisy, fitting, bones)
         how = "calibrated to the same max deviation"
+    floor_action = original.copy()
+    floor_time = io_floor(rig, floor_action, compat)
     compat.assign_action(rig, original, compat.slot_identifier(rig))
+    bpy.data.actions.remove(floor_action)
     start = time.perf_counter()
     result = bpy.ops.manifold_bezier.fit_rotations(mode='SMOOTH', target='REPLACE', cutoff_period=cutoff, step=1.0,
                                                    frame_range='KEYED', key_style='AUTO_CLAMPED')
@@ -238,6 +259,8 @@ def main():
     ratio = our_time / butter_time
     print()
     print(f"ratio ours / Butterworth: {ratio:.2f} (target ≤ 1.5); {keys / our_time / 1e6:.2f} M keys/s")
+    print(f"Blender's own part of any bake (read every key, write it back, update handles): {floor_time:.3f} s = "
+          f"{floor_time / butter_time:.2f} × Butterworth's whole run; ours beyond it: {our_time - floor_time:.3f} s")
     print(f"norms exactly 1: ours {ours['norm min']:.9f}..{ours['norm max']:.9f}, "
           f"Butterworth {butter['norm min']:.6f}..{butter['norm max']:.6f}")
     verdict = "lower" if ours["mean sq ang acc"] < butter["mean sq ang acc"] else "NOT lower"

@@ -26,6 +26,11 @@ def test_core_library_example_runs():
     assert abs(np.dot(spline.derivative(1.25), spline(1.25))) < 1e-9  # tangent at the point
     assert spline.control_points.shape == (3, 4, 3)
     assert smooth(np.arange(0.0, 31.0)).shape == (31, 4)
+    rig = namespace["rig"]
+    assert rig(np.arange(0.0, 31.0)).shape == (3, 31, 4)
+    assert np.allclose(rig(np.arange(0.0, 31.0))[0], smooth(np.arange(0.0, 31.0)), atol=1e-12)  # track 0 alone
+    about_x = rig(np.arange(0.0, 31.0))[1]
+    assert np.allclose(about_x[:, 2:], 0.0, atol=1e-12)  # a rotation about x stays about x
 
 
 def test_surfaces_example_runs():
