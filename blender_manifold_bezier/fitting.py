@@ -79,26 +79,30 @@ def bake_frames(start, end, step):
     return frames
 
 
-def angular_accelerations(quats, times):
+def angular_accelerations(quats, times, steps=None):
     """Body angular accelerations (..., k-2, 3), rad/frame², by central differences on SO(3), for quaternions
-    (..., k, 4) sampled at times (k,).
+    (..., k, 4) sampled at times (k,); ``steps``: their consecutive logs (..., k-1, 3), if already known.
 
     With ω± = log(q_k, q_k±1) (body rotation vectors to the neighbours, h± frames away), the second difference is
     2 (ω+/h+ + ω-/h-) / (h+ + h-); on uniform samples that is (ω+ + ω-)/h². One log per sample serves both
     neighbours: log(q_k, q_k-1) = -log(q_k-1, q_k) exactly. Nothing here is sign-sensitive."""
-    quats = np.asarray(quats, dtype=float)
     times = np.asarray(times, dtype=float)
-    if quats.shape[-2] < 3:
-        return np.zeros(quats.shape[:-2] + (0, 3))
+    if steps is None:
+        quats = np.asarray(quats, dtype=float)
+        if quats.shape[-2] < 3:
+            return np.zeros(quats.shape[:-2] + (0, 3))
+        steps = _SO3.log(quats[..., :-1, :], quats[..., 1:, :])
+    elif steps.shape[-2] < 2:
+        return np.zeros(steps.shape[:-2] + (0, 3))
     h = np.diff(times)[:, None]
-    steps = _SO3.log(quats[..., :-1, :], quats[..., 1:, :]) / h  # ω_k / h_k, k = 0..K-2
-    return 2.0 * (steps[..., 1:, :] - steps[..., :-1, :]) / (h[1:] + h[:-1])
+    rates = steps / h  # ω_k / h_k, k = 0..K-2
+    return 2.0 * (rates[..., 1:, :] - rates[..., :-1, :]) / (h[1:] + h[:-1])
 
 
-def mean_square_angular_acceleration(quats, times):
+def mean_square_angular_acceleration(quats, times, steps=None):
     """Mean of ‖angular acceleration‖² over the interior samples, (rad/frame²)², per track of quaternions (..., k, 4)
-    (a float for one track); NaN with fewer than 3 samples."""
-    acc = angular_accelerations(quats, times)
+    (a float for one track); NaN with fewer than 3 samples. ``steps`` as in `angular_accelerations`."""
+    acc = angular_accelerations(quats, times, steps)
     if acc.shape[-2] == 0:
         out = np.full(acc.shape[:-2], np.nan)
     else:
@@ -210,7 +214,7 @@ def _fit_rotation_block(times, quats, frames, modes, references, lam, slopes, wh
     for what, norm in zip(whats, norms):
         if norm.min() < 1e-12:
             raise ValueError(f"{what}: quaternion {int(np.argmin(norm))} is zero: it is not a rotation")
-    quats = quaternion.sign_continuous(quats / norms[..., None])
+    quats = quats / norms[..., None]  # (the core makes them sign-continuous)
     try:
         spline = _spline(_SO3, quats, times, lam)
         baked = spline(frames)
@@ -223,14 +227,17 @@ def _fit_rotation_block(times, quats, frames, modes, references, lam, slopes, wh
                 raise ValueError(f"{what}: {exc}") from exc
         raise
     inside = _inside(times, frames)
+    on_keys = np.array_equal(frames, times)
     # Mocap baked on its own key frames (the usual case): the spline at the keys is already sampled.
-    at_keys = baked if np.array_equal(frames, times) else spline(np.clip(times[inside], times[0], times[-1]))
+    at_keys = baked if on_keys else spline(np.clip(times[inside], times[0], times[-1]))
     deviations = np.max(_SO3.dist(at_keys, quats[:, inside]), axis=-1, initial=0.0)
     if slopes:
         before, after = _slope_offsets(times, frames)
         baked_before, baked_after = spline(before), spline(after)
     samples = quaternion.sign_continuous(baked)
-    accelerations = np.broadcast_to(mean_square_angular_acceleration(samples, frames), len(quats))
+    # On the key frames the samples are the fitted nodes, whose consecutive logs the fit has already taken.
+    accelerations = np.broadcast_to(
+        mean_square_angular_acceleration(samples, frames, spline.node_steps() if on_keys else None), len(quats))
     key_accelerations = np.broadcast_to(mean_square_angular_acceleration(quats, times), len(quats))
     results = []
     for index, mode in enumerate(modes):

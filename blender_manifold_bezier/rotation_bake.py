@@ -5,6 +5,7 @@ Three phases, so that any error leaves the scene as it was: *plan* (read and che
 changed), *compute* (fit and sample every track; numpy only) and *write* (the only phase that touches Blender data).
 """
 
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import bpy
@@ -337,22 +338,15 @@ def _fit_rotations(chunk, cutoff, slopes):
             owner_plan.accel_before = _played_acceleration(owner_plan.rotation, owner_plan.owner.rotation_mode)
 
 
-class _naming:
-    """Re-raise a ValueError as a FitError that starts with the owner's label."""
-
-    def __init__(self, owner_plan):
-        self.label = owner_plan.owner.label
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, kind, exc, traceback):
-        if kind is not None and issubclass(kind, ValueError):
-            message = str(exc)
-            if not message.startswith(self.label):
-                message = f"{self.label}: {message}"
-            raise FitError(message) from exc
-        return False
+@contextmanager
+def _naming(owner_plan):
+    """Turn a ValueError raised inside into a FitError that starts with the owner's label."""
+    label = owner_plan.owner.label
+    try:
+        yield
+    except ValueError as exc:
+        message = str(exc)
+        raise FitError(message if message.startswith(label) else f"{label}: {message}") from exc
 
 
 def _played_acceleration(track, mode):

@@ -27,8 +27,19 @@ def multiply(p, q):
     )
 
 
-def conjugate(q):
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+def conjugate_multiply(p, q):
+    """p* ⊗ q (the rotation from p to q in p's body frame) without forming p*."""
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack(
+        (
+            pw * qw + px * qx + py * qy + pz * qz,
+            pw * qx - px * qw - py * qz + pz * qy,
+            pw * qy + px * qz - py * qw - pz * qx,
+            pw * qz - px * qy + py * qx - pz * qw,
+        ),
+        axis=-1,
+    )
 
 
 def from_rotvec(omega):

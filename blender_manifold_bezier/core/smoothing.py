@@ -58,7 +58,7 @@ def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="castel
     distances = np.sqrt(np.einsum("...i,...i->...", step, step))
     distances = manifold.check_unique_geodesics(nodes[..., :-1, :], nodes[..., 1:, :], "fitted nodes",
                                                 _pair_names(nodes), distances)
-    return _from_velocities(manifold, times, nodes, velocities, evaluation, distances)
+    return _from_velocities(manifold, times, nodes, velocities, evaluation, distances, step)
 
 
 def _fit_tracks(manifold, spacing, points, lam):
@@ -109,7 +109,7 @@ def _pass(manifold, spacing, points, nodes, lam):
     """One Gauss-Newton pass: Euclidean smoothing of the data as seen from the developed nodes. Returns the moved
     nodes, their velocities and, per track, the data term and lam times the energy that the pass's linear
     (developed) model predicts for them, and the lifted offsets."""
-    frames, delta = _develop(manifold, nodes)
+    frames, _logs, delta = _develop(manifold, nodes)
     first = nodes is points
     # On the first pass the nodes are the data: their own lifts are zero.
     targets = 0.0 if first else _develop_vectors(frames, manifold.log(nodes, points))
@@ -143,4 +143,7 @@ def _polygon_energy(step, v_left, v_right, spacing):
     a, b = h * v_left / 3.0, h * v_right / 3.0
     u = step - b - 2.0 * a  # the control polygon's second differences
     w = a - step + 2.0 * b
-    return 12.0 / spacing**3 * np.sum(u * u + u * w + w * w, axis=-1)
+    dots = np.einsum("...i,...i->...", u, u)
+    dots += np.einsum("...i,...i->...", u, w)
+    dots += np.einsum("...i,...i->...", w, w)
+    return 12.0 / spacing**3 * dots

@@ -39,7 +39,7 @@ class SO3(Manifold):
         return quat.multiply(p, quat.from_rotvec(v))
 
     def log(self, p, q):
-        return quat.to_rotvec(quat.multiply(quat.conjugate(p), q))
+        return quat.to_rotvec(quat.conjugate_multiply(p, q))
 
     def dist(self, p, q):
         # Twice the S³ distance to the nearer representative of q.
@@ -80,7 +80,7 @@ class SO3(Manifold):
     def weighted_log_sum(self, x, points, weights):
         # Fold each b_k to x's side of S³, sum the S³ logs, then the body rotation vector ω = 2 vec(x* ⊗ v).
         aligned, _ = _aligned(x[:, None, :], points)
-        return 2.0 * quat.multiply(quat.conjugate(x), sg.weighted_log_sum(x, aligned, weights))[..., 1:]
+        return 2.0 * quat.conjugate_multiply(x, sg.weighted_log_sum(x, aligned, weights))[..., 1:]
 
     def mean_velocity(self, x, points, weights, dweights):
         # On aligned representatives the SO(3) mean is the S³ mean (distances are halved, minimizers unchanged).
@@ -98,4 +98,4 @@ class SO3(Manifold):
 
     def tangent_from_velocity(self, q, dq):
         """Body angular velocity ω = 2 q* ⊗ q̇ of an ambient quaternion velocity."""
-        return 2.0 * quat.multiply(quat.conjugate(q), dq)[..., 1:]
+        return 2.0 * quat.conjugate_multiply(q, dq)[..., 1:]

@@ -41,6 +41,7 @@ class BezierSpline:
         self._spacing = np.diff(self.times)
         self._tangent_cubics = None
         self._level_one = None
+        self._node_steps = None
         if control_points is None:  # `_velocity_form` fills in the nodes and velocities instead
             return
         self._control_points = np.asarray(control_points, dtype=float)
@@ -49,13 +50,14 @@ class BezierSpline:
         self._nodes = np.concatenate((segments[:, ..., 0, :], segments[-1:, ..., 3, :]))
 
     @classmethod
-    def _velocity_form(cls, manifold, times, nodes, velocities, evaluation):
+    def _velocity_form(cls, manifold, times, nodes, velocities, evaluation, node_steps=None):
         """The spline with b_i+ = exp_{p_i}(Δ_i v_i / 3), b_{i+1}- = exp_{p_{i+1}}(-Δ_i v_{i+1} / 3) for nodes and
         velocities (..., n, d) / (..., n, T); the control points are made when first needed (sampling only on the
         knots, as a bake on the key frames does, never needs them)."""
         spline = cls(manifold, times, None, evaluation=evaluation)
         spline.tracks = nodes.shape[:-2]
         spline._velocities = velocities
+        spline._node_steps = node_steps
         spline._control_points = None
         spline._nodes = np.moveaxis(nodes, -2, 0)
         return spline
@@ -70,6 +72,14 @@ class BezierSpline:
             b_minus = self.manifold.exp(nodes[..., 1:, :], -third * self._velocities[..., 1:, :])
             self._control_points = np.stack((nodes[..., :-1, :], b_plus, b_minus, nodes[..., 1:, :]), axis=-2)
         return self._control_points
+
+    def node_steps(self):
+        """log_{p_i} p_{i+1} (..., n-1, T): the steps between consecutive knots' points (e.g. for finite-difference
+        velocities and accelerations of a bake on the knots); the construction's own, when it had them."""
+        if self._node_steps is None:
+            nodes = np.moveaxis(self._nodes, 0, -2)
+            self._node_steps = self.manifold.log(nodes[..., :-1, :], nodes[..., 1:, :])
+        return self._node_steps
 
     @property
     def _segments(self):
@@ -190,9 +200,9 @@ def interpolate(manifold, points, times=None, *, periodic=False, evaluation="cas
     if periodic:
         return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation), manifold, points, times)
     points, times, distances = _check_data(manifold, points, times)
-    frames, delta = _develop(manifold, points)
+    frames, logs, delta = _develop(manifold, points)
     slopes = _uncolumns(hermite.natural_slopes(_columns(delta), np.diff(times)), points.shape[:-2])
-    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation, distances)
+    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation, distances, logs)
 
 
 def _check_data(manifold, points, times):
@@ -229,15 +239,16 @@ def _pair_names(points):
 
 def _develop(manifold, points):
     """Frames Q_j: T_{d_j} → T_{d_0} (parallel transport back along the broken geodesic, (..., n, T, T) orthogonal;
-    None on a flat space) and the developed differences Q_j log_{d_j} d_{j+1} (..., n-1, T)."""
+    None on a flat space), the differences log_{d_j} d_{j+1} (..., n-1, T) and their developed forms Q_j log_{d_j}
+    d_{j+1}."""
     logs = manifold.log(points[..., :-1, :], points[..., 1:, :])
     if manifold.is_flat:
-        return None, logs
+        return None, logs, logs
     steps = manifold.transport_matrix_back(points[..., :-1, :], points[..., 1:, :], logs)  # T_{d_{j+1}} → T_{d_j}
     frames = np.empty(points.shape[:-1] + steps.shape[-2:])
     frames[..., 0, :, :] = np.eye(steps.shape[-1])
     frames[..., 1:, :, :] = _prefix_products(steps)
-    return frames, _develop_vectors(frames[..., :-1, :, :], logs)
+    return frames, logs, _develop_vectors(frames[..., :-1, :, :], logs)
 
 
 def _develop_vectors(frames, vectors):
@@ -285,9 +296,10 @@ def _uncolumns(columns, lead):
     return np.moveaxis(columns.reshape((len(columns),) + tuple(lead) + (-1,)), 0, -2)
 
 
-def _from_velocities(manifold, times, nodes, velocities, evaluation, node_distances=None):
+def _from_velocities(manifold, times, nodes, velocities, evaluation, node_distances=None, node_steps=None):
     """The velocity-form spline (`BezierSpline._velocity_form`), after checking that each segment's control points
-    are joined by unique geodesics. node_distances (..., n-1): d(p_i, p_{i+1}) if the caller has them."""
+    are joined by unique geodesics. node_distances (..., n-1): d(p_i, p_{i+1}), node_steps (..., n-1, T):
+    log_{p_i} p_{i+1}, if the caller has them."""
     limit = manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
     if np.isfinite(limit):
         third = np.diff(times) / 3.0
@@ -314,4 +326,4 @@ def _from_velocities(manifold, times, nodes, velocities, evaluation, node_distan
                 f"segment {i}{track} (times {times[i]:g} to {times[i + 1]:g}): its control points are too far apart "
                 "for a unique geodesic; the data move too much between these points, add points in between"
             )
-    return BezierSpline._velocity_form(manifold, times, nodes, velocities, evaluation)
+    return BezierSpline._velocity_form(manifold, times, nodes, velocities, evaluation, node_steps)

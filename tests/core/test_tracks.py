@@ -130,3 +130,13 @@ def test_threads_give_identical_results(monkeypatch):
     threaded = fit(M, points, lam=2.0)
     assert sorted(calls) == [1, 2, 2]  # 5 tracks in 3 blocks
     assert np.array_equal(threaded.control_points, serial.control_points)
+
+
+@pytest.mark.parametrize("build", list(BUILDS))
+@pytest.mark.parametrize("kind", ["so3", "sphere", "euclidean"])
+def test_node_steps_are_the_logs_between_the_knots(kind, build):
+    M, points = _tracks(kind, (2,), 10)
+    times = random_times(RNG, 10)
+    spline = BUILDS[build](M, points, times)
+    nodes = spline(spline.times)
+    np.testing.assert_allclose(spline.node_steps(), M.log(nodes[..., :-1, :], nodes[..., 1:, :]), rtol=0, atol=1e-12)
