@@ -10,7 +10,7 @@ Inside Blender this package is installed as ``bl_ext.<repo>.manifold_bezier``; a
 import importlib
 
 # Submodules of the Blender layer, in registration order. Each one exposes register() and unregister().
-_BLENDER_MODULES = ("props", "operators", "ui", "geometry_operators", "geometry_ui")
+_BLENDER_MODULES = ("reports", "props", "operators", "ui", "geometry_operators", "geometry_ui")
 
 
 def _modules():

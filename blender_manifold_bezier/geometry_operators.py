@@ -8,11 +8,8 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import geometry_tasks as tasks
+from . import reports
 from .geometry_read import GeometryError
-
-#: Report lines of the last run of each operator (shown in the sidebar panel).
-last_report = {}
-
 
 def _object_names(types=None):
     def search(_self, _context, text):
@@ -65,10 +62,10 @@ class _GeometryOperator:
         except GeometryError as exc:
             message = str(exc)
             message = message[:1].upper() + message[1:]
-            last_report[self.bl_idname] = [f"Cancelled: {message}"]
+            reports.put(self.bl_idname, [f"Cancelled: {message}"])
             self.report({'ERROR'}, message)
             return {'CANCELLED'}
-        last_report[self.bl_idname] = result.lines
+        reports.put(self.bl_idname, result.lines)
         for line in result.lines:
             self.report({'INFO'}, line)
         return {'FINISHED'}

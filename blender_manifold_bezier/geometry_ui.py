@@ -3,6 +3,7 @@
 import bpy
 
 from . import geometry_operators as ops
+from . import reports
 
 CATEGORY = "Manifold Bézier"
 
@@ -36,13 +37,12 @@ class MANIFOLD_BEZIER_PT_geometry(bpy.types.Panel):
             row = column.row()
             row.enabled = False
             row.label(text=hint)
-        reported = [(op_id, lines) for op_id, lines in ops.last_report.items() if lines]
-        if reported:
+        lines = reports.all_lines({operator.bl_idname for operator, _icon, _text, _hint in _ENTRIES})
+        if lines:
             box = layout.box()
             column = box.column(align=True)
-            for _op_id, lines in reported:
-                for line in lines:
-                    column.label(text=line)
+            for line in lines:
+                column.label(text=line)
 
 
 class MANIFOLD_BEZIER_MT_geometry(bpy.types.Menu):

@@ -5,10 +5,7 @@ Thin: it gathers the owners and settings, runs rotation_bake (plan, compute, wri
 
 import bpy
 
-from . import animation, props, rotation_bake
-
-#: Report lines of the last run, shown in the sidebar panel.
-last_report = []
+from . import animation, props, reports, rotation_bake
 
 
 def _settings_from(source):
@@ -41,7 +38,6 @@ class MANIFOLD_BEZIER_OT_fit_rotations(bpy.types.Operator):
                 setattr(self, name, getattr(settings, name))
 
     def execute(self, context):
-        global last_report
         self._fill_from_scene(context)
         owners = animation.owners_from_context(context)
         window_manager = context.window_manager
@@ -54,11 +50,12 @@ class MANIFOLD_BEZIER_OT_fit_rotations(bpy.types.Operator):
                 window_manager.progress_end()
             rotation_bake.write(summary)
         except rotation_bake.FitError as exc:
-            last_report = [f"Cancelled: {exc}"]
+            reports.put(self.bl_idname, [f"Cancelled: {exc}"])
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
-        last_report = summary.lines()
-        for line in last_report:
+        lines = summary.lines()
+        reports.put(self.bl_idname, lines)
+        for line in lines:
             level = 'WARNING' if line.startswith("Skipped") else 'INFO'
             self.report({level}, line)
         return {'FINISHED'}

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import operators, props
+from . import operators, props, reports
 
 CATEGORY = "Manifold Bézier"
 
@@ -21,10 +21,11 @@ class _FitRotationsPanel:
         row.scale_y = 1.4
         row.operator(operators.MANIFOLD_BEZIER_OT_fit_rotations.bl_idname, text=f"Fit Selected {target.title()}",
                      icon='FCURVE')
-        if operators.last_report:
+        lines = reports.get(operators.MANIFOLD_BEZIER_OT_fit_rotations.bl_idname)
+        if lines:
             box = layout.box()
             column = box.column(align=True)
-            for line in operators.last_report:
+            for line in lines:
                 column.label(text=line)
 
 

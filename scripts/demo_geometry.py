@@ -132,9 +132,8 @@ def measure_so3(core):
 
 
 def _report(reports, name):
-    """The report lines of manifold_bezier.<name>: geometry_operators.last_report is keyed by the operator's
-    bl_idname as Blender gives it at run time, MANIFOLD_BEZIER_OT_<name> (the Python form is accepted too)."""
-    return reports.get(f"MANIFOLD_BEZIER_OT_{name}", reports.get(f"manifold_bezier.{name}", []))
+    """The report lines of the last run of manifold_bezier.<name>."""
+    return reports.get(f"manifold_bezier.{name}")
 
 
 def run(extension, out_dir, image_dir, log, samples=32, size=(320, 240)):
@@ -143,7 +142,7 @@ def run(extension, out_dir, image_dir, log, samples=32, size=(320, 240)):
     for name, build in scenes.SCENES.items():
         build()  # reset() enables the installed extension again (scenes.use_extension was called)
         # (looked up after the build: enabling the extension again may have re-imported its modules)
-        reports = importlib.import_module(extension.__name__ + ".geometry_operators").last_report
+        reports = importlib.import_module(extension.__name__ + ".reports")
         measures = {"r3": measure_r3, "s2": measure_s2, "so3": lambda: measure_so3(extension.core)}[name]()
         path = image_dir / f"render_{name}.png"
         scenes.render(path, samples, size)

@@ -87,7 +87,7 @@ def fit_rotations(extension, **options):
     """bpy.ops.manifold_bezier.fit_rotations of the installed extension; returns its report lines."""
     with bpy.context.temp_override(**_window_override()):
         result = bpy.ops.manifold_bezier.fit_rotations(**options)
-    report = list(importlib.import_module(extension.__name__ + ".operators").last_report)
+    report = importlib.import_module(extension.__name__ + ".reports").get("manifold_bezier.fit_rotations")
     if result != {'FINISHED'}:
         raise RuntimeError(f"fit_rotations returned {result}: {report}")
     return report

@@ -52,7 +52,7 @@ def reset_scene():
 @pytest.fixture
 def ext(factory_reset):
     """The installed extension module, with its submodules."""
-    for name in ("rotation_modes", "fitting", "operators", "props"):
+    for name in ("rotation_modes", "fitting", "operators", "props", "reports"):
         importlib.import_module(f"{factory_reset.__name__}.{name}")
     return factory_reset
 
@@ -262,7 +262,7 @@ def test_smoothing_mocap_on_an_object(ext):
     before = fitting.mean_square_angular_acceleration(noisy, frames)
     after = fitting.mean_square_angular_acceleration(baked, frames)
     assert after < 0.01 * before
-    report = ext.operators.last_report
+    report = ext.reports.get("manifold_bezier.fit_rotations")
     assert any("Max deviation" in line for line in report)
     deviation = float(next(line for line in report if "Max deviation" in line).split(":")[1].split("°")[0])
     assert np.isclose(deviation, np.degrees(angle_between(baked, noisy).max()), rtol=1e-3, atol=1e-4)
@@ -338,8 +338,10 @@ def test_replace_then_one_undo_restores_the_keys_bit_identical(ext):
     undo_push()
     assert run_fit(mode='SMOOTH', target='REPLACE') == {'FINISHED'}
     assert key_snapshot(bpy.data.objects["Rig"]) != before
+    assert ext.reports.get("manifold_bezier.fit_rotations")[0].startswith("Smoothed")
     undo()
     assert key_snapshot(bpy.data.objects["Rig"]) == before
+    assert ext.reports.get("manifold_bezier.fit_rotations") == []  # the panel no longer shows the undone run
 
 
 def _action_state(id_data):
@@ -441,11 +443,11 @@ def test_shared_action_between_objects(ext):
         frames, _values, baked = baked_quaternions(obj, "rotation_euler", "XYZ")
         assert angle_between(baked, expected_spline(quats, KEY_FRAMES)(frames)).max() < TOLERANCE
     if not HAS_SLOTS:
-        assert any("shares its animation" in line for line in ext.operators.last_report)
+        assert any("shares its animation" in line for line in ext.reports.get("manifold_bezier.fit_rotations"))
         # Replacing A's keys alone changes B too on 4.2 (same curves): the report says so.
         select_objects(a)
         assert run_fit(mode='SMOOTH') == {'FINISHED'}
-        assert any(line.startswith("Also changed") and "B" in line for line in ext.operators.last_report)
+        assert any(line.startswith("Also changed") and "B" in line for line in ext.reports.get("manifold_bezier.fit_rotations"))
         select_objects(a, b)
 
     # New action for B only: A keeps the shared original, B gets a copy with its own slot.
@@ -475,7 +477,7 @@ def test_new_action_for_objects_sharing_the_same_curves(ext):
     assert a.animation_data.action == b.animation_data.action != action
     if HAS_SLOTS:
         assert a.animation_data.action_slot == b.animation_data.action_slot
-    assert any("shares its animation" in line for line in ext.operators.last_report)
+    assert any("shares its animation" in line for line in ext.reports.get("manifold_bezier.fit_rotations"))
     assert key_snapshot(a) == key_snapshot(b) != before
 
 
@@ -535,7 +537,7 @@ def test_nothing_selected(ext):
     new_object("Thing")
     select_objects()
     assert_cancelled("Nothing selected")
-    assert ext.operators.last_report[0].startswith("Cancelled")
+    assert ext.reports.get("manifold_bezier.fit_rotations")[0].startswith("Cancelled")
 
 
 def test_no_animation(ext):
@@ -570,7 +572,7 @@ def test_unanimated_objects_are_skipped_when_others_are_fitted(ext):
     static = new_object("Static", "XYZ")
     select_objects(moving, static)
     assert run_fit() == {'FINISHED'}
-    assert any(line.startswith("Skipped Static") for line in ext.operators.last_report)
+    assert any(line.startswith("Skipped Static") for line in ext.reports.get("manifold_bezier.fit_rotations"))
 
 
 def test_non_finite_values_cancel_and_change_nothing(ext):
@@ -664,4 +666,4 @@ def test_fcurve_modifiers_are_mentioned(ext):
     fcurves_of(obj).find("rotation_euler", index=0).modifiers.new('NOISE')
     select_objects(obj)
     assert run_fit() == {'FINISHED'}
-    assert any("modifiers" in line for line in ext.operators.last_report)
+    assert any("modifiers" in line for line in ext.reports.get("manifold_bezier.fit_rotations"))

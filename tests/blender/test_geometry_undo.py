@@ -274,3 +274,17 @@ def test_a_cancelled_run_pushes_no_undo_step(operator):
     assert_same_state(scene_state(), first_state)
     assert undo() == {'FINISHED'}  # undoes the successful run, not a step of the cancelled one
     assert_same_state(scene_state(), before)
+
+
+@pytest.mark.parametrize("operator", OPERATORS)
+def test_the_panel_report_is_cleared_by_undo(operator, installed_extension):
+    """The sidebar shows the last run's report; after an undo it would describe a scene that is gone."""
+    import importlib
+
+    reports = importlib.import_module(f"{installed_extension.__name__}.reports")
+    kind, first, _second = setup(operator)
+    assert run(operator, **first) == {'FINISHED'}
+    lines = reports.get(f"manifold_bezier.{operator}")
+    assert lines and reports.all_lines([f"manifold_bezier.{operator}"]) == lines
+    assert undo() == {'FINISHED'}
+    assert reports.get(f"manifold_bezier.{operator}") == []
