@@ -213,6 +213,8 @@ def _check_data(manifold, points, times):
     n = points.shape[-2]
     if n < 2:
         raise ManifoldError(f"points: need at least 2 points, got {n}")
+    if 0 in points.shape[:-2]:
+        raise ManifoldError(f"points: shape {points.shape} holds no tracks")
     points = manifold.canonical(manifold.check_points(points, "points"))
     if times is None:
         times = np.arange(n, dtype=float)

@@ -101,6 +101,12 @@ def test_strong_smoothing_refines_only_the_tracks_that_need_it(monkeypatch):
                                    rtol=0, atol=1e-12)
 
 
+def test_no_tracks_is_an_error():
+    for build in (lambda p: interpolate(SO3(), p), lambda p: fit(SO3(), p, lam=1.0)):
+        with pytest.raises(ManifoldError, match=r"shape \(0, 5, 4\) holds no tracks"):
+            build(np.zeros((0, 5, 4)))
+
+
 def test_errors_name_the_track():
     M = SO3()
     points = np.array([so3_walk(RNG, 5, step_range=(0.1, 0.3)) for _ in range(3)])
