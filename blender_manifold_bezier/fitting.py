@@ -16,7 +16,6 @@ import numpy as np
 
 from . import rotation_modes
 from .core import SO3, Euclidean, fit, interpolate, quaternion, threads
-from .core.smoothing import THREAD_BLOCK
 
 #: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
 #: rounding, and two samples that close would make the spline's velocity meaningless.
@@ -199,7 +198,7 @@ def fit_rotation_tracks(times, quats, frames, *, modes, cutoff_period=None, refe
     for what, track in zip(whats, quats):
         _check_track(times, track, what)
     lam = _smoothing_lam(times, cutoff_period)
-    per_block = max(1, THREAD_BLOCK // max(quats[0].size, 1))
+    per_block = threads.tracks_per_block(quats[0].size)
     blocks = [slice(start, start + per_block) for start in range(0, count, per_block)]
     parts = threads.run(
         lambda block: _fit_rotation_block(times, quats[block], frames, modes[block], references[block], lam, slopes,

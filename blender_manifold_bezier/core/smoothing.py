@@ -27,11 +27,6 @@ from .spline import (_check_data, _columns, _develop, _develop_vectors, _from_ve
 #: gain far less than the previous one: measured on noisy SO(3) data, 1e-6..3e-4 for the second pass, < 1e-9 after).
 MAX_PASSES = 8
 RELATIVE_TOL = 1e-4
-#: numbers (points × point_dim, all tracks together) per block of tracks fitted on a worker thread: a few tracks of
-#: motion capture, small enough for the temporaries to stay in cache (measured: 2-thread fits of 100 × 10 000
-#: quaternions took 1.7 s in blocks of 5 tracks, 2.5 s as two halves).
-THREAD_BLOCK = 200_000
-
 
 def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau"):
     """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) (on R^d it
@@ -49,12 +44,11 @@ def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="castel
     points, times, _ = _check_data(manifold, points, times)
     spacing = np.diff(times)
     lead = points.shape[:-2]
-    tracks = points.reshape((-1,) + points.shape[-2:])
-    # Tracks are independent: large batches are fitted in blocks of tracks, on worker threads (errors are raised
-    # below, on all tracks at once, so that they name the right track).
-    blocks = min(len(tracks), -(-tracks.size // THREAD_BLOCK))
-    parts = threads.run(lambda part: _fit_tracks(manifold, spacing, part, lam), np.array_split(tracks, blocks))
-    nodes, velocities, step = (np.concatenate(x).reshape(lead + x[0].shape[-2:]) for x in zip(*parts))
+    # Tracks are independent: fitted in blocks, on worker threads (errors are raised below, on all tracks at once,
+    # so that they name the right track).
+    outputs = threads.by_blocks(lambda block: _fit_tracks(manifold, spacing, block, lam),
+                                points.reshape((-1,) + points.shape[-2:]))
+    nodes, velocities, step = (x.reshape(lead + x.shape[-2:]) for x in outputs)
     distances = np.sqrt(np.einsum("...i,...i->...", step, step))
     distances = manifold.check_unique_geodesics(nodes[..., :-1, :], nodes[..., 1:, :], "fitted nodes",
                                                 _pair_names(nodes), distances)

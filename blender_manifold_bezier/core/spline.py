@@ -13,7 +13,7 @@ rotation it is exactly the 1-D spline in the angle. Cost O(n).
 
 import numpy as np
 
-from . import hermite
+from . import hermite, threads
 from .bezier import EVALUATIONS, bernstein, casteljau, casteljau_jvp, weighted_mean
 from .manifold import CUT_LOCUS_MARGIN, ManifoldError
 from .periodic import closed
@@ -200,9 +200,18 @@ def interpolate(manifold, points, times=None, *, periodic=False, evaluation="cas
     if periodic:
         return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation), manifold, points, times)
     points, times, distances = _check_data(manifold, points, times)
-    frames, logs, delta = _develop(manifold, points)
-    slopes = _uncolumns(hermite.natural_slopes(_columns(delta), np.diff(times)), points.shape[:-2])
-    return _from_velocities(manifold, times, points, _undevelop(frames, slopes), evaluation, distances, logs)
+    spacing = np.diff(times)
+
+    def velocities_and_logs(block):
+        frames, logs, delta = _develop(manifold, block)
+        slopes = _uncolumns(hermite.natural_slopes(_columns(delta), spacing), block.shape[:-2])
+        return _undevelop(frames, slopes), logs
+
+    # Tracks are independent: in blocks, on worker threads.
+    lead = points.shape[:-2]
+    outputs = threads.by_blocks(velocities_and_logs, points.reshape((-1,) + points.shape[-2:]))
+    velocities, logs = (x.reshape(lead + x.shape[-2:]) for x in outputs)
+    return _from_velocities(manifold, times, points, velocities, evaluation, distances, logs)
 
 
 def _check_data(manifold, points, times):

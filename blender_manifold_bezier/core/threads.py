@@ -4,8 +4,14 @@ so blocks run in parallel on several CPUs)."""
 import os
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
 #: worker threads; None: one per CPU, at most 8.
 THREADS = None
+#: numbers (points × point_dim, all tracks together) per block of tracks fitted on a worker thread: a few tracks of
+#: motion capture, small enough for the temporaries to stay in cache (measured: 2-thread fits of 100 × 10 000
+#: quaternions took 1.7 s in blocks of 5 tracks, 2.5 s as two halves).
+TRACK_BLOCK = 200_000
 
 
 def workers(blocks, blocks_per_worker=1):
@@ -22,3 +28,16 @@ def run(job, items, blocks_per_worker=1):
         with ThreadPoolExecutor(count) as pool:
             return list(pool.map(job, items))
     return [job(item) for item in items]
+
+
+def tracks_per_block(track_size):
+    """Tracks of ``track_size`` numbers each that make one block of about TRACK_BLOCK numbers (at least one)."""
+    return max(1, TRACK_BLOCK // max(int(track_size), 1))
+
+
+def by_blocks(job, tracks):
+    """job(block) for consecutive blocks of ``tracks`` (m, ...), on worker threads; job returns a tuple of arrays
+    with the tracks on their first axis, and the blocks' outputs are concatenated back along it."""
+    per_block = tracks_per_block(tracks[0].size) if len(tracks) else 1
+    blocks = [tracks[start : start + per_block] for start in range(0, len(tracks), per_block)]
+    return tuple(np.concatenate(outputs) for outputs in zip(*run(job, blocks)))

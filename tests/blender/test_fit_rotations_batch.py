@@ -38,7 +38,7 @@ def small_batches(factory_reset, monkeypatch):
     fitting = importlib.import_module(f"{factory_reset.__name__}.fitting")
     threads = importlib.import_module(f"{factory_reset.__name__}.core.threads")
     monkeypatch.setattr(rotation_bake, "TRACKS_PER_CALL", 2)
-    monkeypatch.setattr(fitting, "THREAD_BLOCK", 1)  # one track per thread block
+    monkeypatch.setattr(threads, "TRACK_BLOCK", 1)  # one track per thread block
     monkeypatch.setattr(threads, "THREADS", 2)
     calls = []
     fit_rotation_tracks = fitting.fit_rotation_tracks

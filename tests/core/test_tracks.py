@@ -125,7 +125,7 @@ def test_threads_give_identical_results(monkeypatch):
     from blender_manifold_bezier.core import smoothing, threads
 
     M, points = _tracks("so3", (5,), 40)
-    monkeypatch.setattr(smoothing, "THREAD_BLOCK", 2 * 40 * 4)  # two tracks a block
+    monkeypatch.setattr(threads, "TRACK_BLOCK", 2 * 40 * 4)  # two tracks a block
     monkeypatch.setattr(threads, "THREADS", 1)
     serial = fit(M, points, lam=2.0)
     monkeypatch.setattr(threads, "THREADS", 3)
@@ -136,6 +136,10 @@ def test_threads_give_identical_results(monkeypatch):
     threaded = fit(M, points, lam=2.0)
     assert sorted(calls) == [1, 2, 2]  # 5 tracks in 3 blocks
     assert np.array_equal(threaded.control_points, serial.control_points)
+    monkeypatch.setattr(threads, "THREADS", 1)
+    serial = interpolate(M, points)
+    monkeypatch.setattr(threads, "THREADS", 3)
+    assert np.array_equal(interpolate(M, points).control_points, serial.control_points)
 
 
 @pytest.mark.parametrize("build", list(BUILDS))
