@@ -128,7 +128,7 @@ class Manifold:
         if not np.isfinite(self.injectivity_radius):
             return None
         d = self.dist(p, q) if distances is None else distances
-        far = d >= self.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
+        far = self.near_cut_locus(d)
         if far.any():
             i = _first_index(far)
             if pair_names is not None:
@@ -140,6 +140,10 @@ class Manifold:
                 "no unique shortest path joins them; add a point in between"
             )
         return d
+
+    def near_cut_locus(self, distances):
+        """Where geodesic lengths reach the injectivity radius (within CUT_LOCUS_MARGIN): no unique geodesic."""
+        return np.asarray(distances) >= self.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
 
     cut_locus_name = "antipodal"
 

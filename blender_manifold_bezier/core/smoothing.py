@@ -17,16 +17,17 @@ window spans strongly curved motion (see the README: measured there against a ge
 
 import numpy as np
 
-from . import hermite, threads
-from .manifold import CUT_LOCUS_MARGIN
+from . import hermite
+from .manifold import norm
 from .periodic import closed
-from .spline import (_check_data, _columns, _develop, _develop_vectors, _from_velocities, _pair_names, _uncolumns,
-                     _undevelop, interpolate)
+from .spline import (_by_tracks, _check_data, _columns, _develop, _develop_vectors, _from_velocities, _pair_names,
+                     _uncolumns, _undevelop, interpolate)
 
 #: Gauss-Newton passes at most, and the relative decrease of Φ below which no further pass is tried (later passes
 #: gain far less than the previous one: measured on noisy SO(3) data, 1e-6..3e-4 for the second pass, < 1e-9 after).
 MAX_PASSES = 8
 RELATIVE_TOL = 1e-4
+
 
 def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau"):
     """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ d²(γ(t_i), points_i) (on R^d it
@@ -43,15 +44,10 @@ def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="castel
         return closed(lambda p, t: fit(manifold, p, t, lam=lam, evaluation=evaluation), manifold, points, times, lam)
     points, times, _ = _check_data(manifold, points, times)
     spacing = np.diff(times)
-    lead = points.shape[:-2]
-    # Tracks are independent: fitted in blocks, on worker threads (errors are raised below, on all tracks at once,
-    # so that they name the right track).
-    outputs = threads.by_blocks(lambda block: _fit_tracks(manifold, spacing, block, lam),
-                                points.reshape((-1,) + points.shape[-2:]))
-    nodes, velocities, step = (x.reshape(lead + x.shape[-2:]) for x in outputs)
-    distances = np.sqrt(np.einsum("...i,...i->...", step, step))
+    # (Errors are raised here, on all tracks at once, so that they name the right track.)
+    nodes, velocities, step = _by_tracks(lambda block: _fit_tracks(manifold, spacing, block, lam), points)
     distances = manifold.check_unique_geodesics(nodes[..., :-1, :], nodes[..., 1:, :], "fitted nodes",
-                                                _pair_names(nodes), distances)
+                                                _pair_names(nodes), norm(step))
     return _from_velocities(manifold, times, nodes, velocities, evaluation, distances, step)
 
 
@@ -93,10 +89,9 @@ def _refine(manifold, spacing, points, nodes, velocities, step, value, predicted
 
 def _joined(manifold, nodes):
     """Per track (m,): whether all its consecutive nodes are joined by unique geodesics."""
-    limit = manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
-    if not np.isfinite(limit):
+    if not np.isfinite(manifold.injectivity_radius):
         return np.ones(len(nodes), dtype=bool)
-    return np.all(manifold.dist(nodes[..., :-1, :], nodes[..., 1:, :]) < limit, axis=-1)
+    return ~np.any(manifold.near_cut_locus(manifold.dist(nodes[..., :-1, :], nodes[..., 1:, :])), axis=-1)
 
 
 def _pass(manifold, spacing, points, nodes, lam):

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import hermite, threads
 from .bezier import EVALUATIONS, bernstein, casteljau, casteljau_jvp, weighted_mean
-from .manifold import CUT_LOCUS_MARGIN, ManifoldError
+from .manifold import ManifoldError, norm
 from .periodic import closed
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
@@ -207,10 +207,7 @@ def interpolate(manifold, points, times=None, *, periodic=False, evaluation="cas
         slopes = _uncolumns(hermite.natural_slopes(_columns(delta), spacing), block.shape[:-2])
         return _undevelop(frames, slopes), logs
 
-    # Tracks are independent: in blocks, on worker threads.
-    lead = points.shape[:-2]
-    outputs = threads.by_blocks(velocities_and_logs, points.reshape((-1,) + points.shape[-2:]))
-    velocities, logs = (x.reshape(lead + x.shape[-2:]) for x in outputs)
+    velocities, logs = _by_tracks(velocities_and_logs, points)
     return _from_velocities(manifold, times, points, velocities, evaluation, distances, logs)
 
 
@@ -239,6 +236,14 @@ def _check_data(manifold, points, times):
                          f"times[{i}] = {times[i]!r}")
     distances = manifold.check_unique_geodesics(points[..., :-1, :], points[..., 1:, :], "points", _pair_names(points))
     return points, times, distances
+
+
+def _by_tracks(job, points):
+    """job(block) -> arrays (m, n, ·) for blocks of the tracks of points (..., n, d), on worker threads (tracks are
+    independent); the outputs with the tracks' leading axes restored."""
+    lead = points.shape[:-2]
+    outputs = threads.by_blocks(job, points.reshape((-1,) + points.shape[-2:]))
+    return tuple(x.reshape(lead + x.shape[-2:]) for x in outputs)
 
 
 def _pair_names(points):
@@ -283,18 +288,22 @@ def _prefix_products(matrices, chunk=32):
     out = np.array(matrices, dtype=float)
     lead, n, k = out.shape[:-3], out.shape[-3], out.shape[-1]
     if n <= chunk:
-        for j in range(1, n):
-            out[..., j, :, :] = out[..., j - 1, :, :] @ out[..., j, :, :]
+        _running_product(out)
         return out
     padding = (-n) % chunk
     if padding:
         out = np.concatenate((out, np.broadcast_to(np.eye(k), lead + (padding, k, k))), axis=-3)
     chunks = out.reshape(lead + (-1, chunk, k, k))
-    for j in range(1, chunk):
-        chunks[..., j, :, :] = chunks[..., j - 1, :, :] @ chunks[..., j, :, :]
+    _running_product(chunks)  # inside every chunk at once
     before = _prefix_products(chunks[..., :-1, -1, :, :], chunk)  # product of all chunks up to chunk c
     chunks[..., 1:, :, :, :] = before[..., None, :, :] @ chunks[..., 1:, :, :, :]
     return chunks.reshape(lead + (-1, k, k))[..., :n, :, :]
+
+
+def _running_product(matrices):
+    """A_0, A_0 A_1, ... in place along axis -3 of (..., n, k, k), one numpy step per position."""
+    for j in range(1, matrices.shape[-3]):
+        matrices[..., j, :, :] = matrices[..., j - 1, :, :] @ matrices[..., j, :, :]
 
 
 def _columns(x):
@@ -311,24 +320,23 @@ def _from_velocities(manifold, times, nodes, velocities, evaluation, node_distan
     """The velocity-form spline (`BezierSpline._velocity_form`), after checking that each segment's control points
     are joined by unique geodesics. node_distances (..., n-1): d(p_i, p_{i+1}), node_steps (..., n-1, T):
     log_{p_i} p_{i+1}, if the caller has them."""
-    limit = manifold.injectivity_radius * (1.0 - CUT_LOCUS_MARGIN)
-    if np.isfinite(limit):
+    if np.isfinite(manifold.injectivity_radius):
         third = np.diff(times) / 3.0
         # The outer legs are measured before exp (past the injectivity radius exp would wrap them silently); the
         # middle one is bounded by the triangle inequality, and measured only where that bound is not enough.
-        out_leg = third * np.sqrt(np.einsum("...i,...i->...", velocities[..., :-1, :], velocities[..., :-1, :]))
-        in_leg = third * np.sqrt(np.einsum("...i,...i->...", velocities[..., 1:, :], velocities[..., 1:, :]))
+        out_leg = third * norm(velocities[..., :-1, :])
+        in_leg = third * norm(velocities[..., 1:, :])
         if node_distances is None:
             node_distances = manifold.dist(nodes[..., :-1, :], nodes[..., 1:, :])
-        too_far = (out_leg >= limit) | (in_leg >= limit)
-        unsure = ~too_far & (out_leg + node_distances + in_leg >= limit)
+        too_far = manifold.near_cut_locus(out_leg) | manifold.near_cut_locus(in_leg)
+        unsure = ~too_far & manifold.near_cut_locus(out_leg + node_distances + in_leg)
         if unsure.any():
             index = np.nonzero(unsure)
             lead, segment = index[:-1], index[-1]
             h = third[segment, None]
             b_plus = manifold.exp(nodes[lead + (segment,)], h * velocities[lead + (segment,)])
             b_minus = manifold.exp(nodes[lead + (segment + 1,)], -h * velocities[lead + (segment + 1,)])
-            too_far[index] = manifold.dist(b_plus, b_minus) >= limit
+            too_far[index] = manifold.near_cut_locus(manifold.dist(b_plus, b_minus))
         if too_far.any():
             index = np.argwhere(too_far)[0]
             i = int(index[-1])

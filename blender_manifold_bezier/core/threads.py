@@ -30,14 +30,15 @@ def run(job, items, blocks_per_worker=1):
     return [job(item) for item in items]
 
 
-def tracks_per_block(track_size):
-    """Tracks of ``track_size`` numbers each that make one block of about TRACK_BLOCK numbers (at least one)."""
-    return max(1, TRACK_BLOCK // max(int(track_size), 1))
+def track_blocks(count, track_size):
+    """Slices of consecutive tracks, ``count`` tracks of ``track_size`` numbers each, of about TRACK_BLOCK numbers
+    a slice (at least one track)."""
+    per_block = max(1, TRACK_BLOCK // max(int(track_size), 1))
+    return [slice(start, start + per_block) for start in range(0, count, per_block)]
 
 
 def by_blocks(job, tracks):
     """job(block) for consecutive blocks of ``tracks`` (m, ...), on worker threads; job returns a tuple of arrays
     with the tracks on their first axis, and the blocks' outputs are concatenated back along it."""
-    per_block = tracks_per_block(tracks[0].size) if len(tracks) else 1
-    blocks = [tracks[start : start + per_block] for start in range(0, len(tracks), per_block)]
-    return tuple(np.concatenate(outputs) for outputs in zip(*run(job, blocks)))
+    blocks = track_blocks(len(tracks), tracks[0].size if len(tracks) else 1)
+    return tuple(np.concatenate(outputs) for outputs in zip(*run(lambda block: job(tracks[block]), blocks)))
