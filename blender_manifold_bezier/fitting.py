@@ -130,7 +130,7 @@ class TrackResult:
     handles along the spline) or None; max_deviation: largest distance between the spline and the keys inside the
     baked range (radians for rotations, scene units for locations); lam: the smoothing used (0 = interpolation);
     for rotations, acceleration and key_acceleration: the mean square angular acceleration of the samples (at the
-    frames) and of the keys (at their times), (rad/frame²)²."""
+    frames) and, when the frames are the key times, of the keys (NaN otherwise), (rad/frame²)²."""
 
     frames: np.ndarray
     values: np.ndarray
@@ -198,22 +198,22 @@ def fit_rotation_tracks(times, quats, frames, *, modes, cutoff_period=None, refe
     for what, track in zip(whats, quats):
         _check_track(times, track, what)
     lam = _smoothing_lam(times, cutoff_period)
-    per_block = threads.tracks_per_block(quats[0].size)
-    blocks = [slice(start, start + per_block) for start in range(0, count, per_block)]
     parts = threads.run(
         lambda block: _fit_rotation_block(times, quats[block], frames, modes[block], references[block], lam, slopes,
                                           whats[block]),
-        blocks,
+        threads.track_blocks(count, quats[0].size),
     )
     return [result for part in parts for result in part]
 
 
 def _fit_rotation_block(times, quats, frames, modes, references, lam, slopes, whats):
-    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))
-    for what, norm in zip(whats, norms):
-        if norm.min() < 1e-12:
-            raise ValueError(f"{what}: quaternion {int(np.argmin(norm))} is zero: it is not a rotation")
-    quats = quats / norms[..., None]  # (the core makes them sign-continuous)
+    unit = np.empty_like(quats)
+    for index, (what, track) in enumerate(zip(whats, quats)):
+        try:
+            unit[index] = rotation_modes.normalize_quaternions(track)  # (the core makes them sign-continuous)
+        except ValueError as exc:
+            raise ValueError(f"{what}: {exc}") from exc
+    quats = unit
     try:
         spline = _spline(_SO3, quats, times, lam)
         baked = spline(frames)
@@ -235,9 +235,8 @@ def _fit_rotation_block(times, quats, frames, modes, references, lam, slopes, wh
         baked_before, baked_after = spline(before), spline(after)
     samples = quaternion.sign_continuous(baked)
     # On the key frames the samples are the fitted nodes, whose consecutive logs the fit has already taken.
-    accelerations = np.broadcast_to(
-        mean_square_angular_acceleration(samples, frames, spline.node_steps() if on_keys else None), len(quats))
-    key_accelerations = np.broadcast_to(mean_square_angular_acceleration(quats, times), len(quats))
+    accelerations = mean_square_angular_acceleration(samples, frames, spline.node_steps() if on_keys else None)
+    key_accelerations = mean_square_angular_acceleration(quats, times) if on_keys else np.full(len(quats), np.nan)
     results = []
     for index, mode in enumerate(modes):
         values = rotation_modes.from_quaternions(baked[index], mode, references[index])

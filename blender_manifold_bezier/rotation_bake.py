@@ -328,14 +328,13 @@ def _fit_rotations(chunk, cutoff, slopes):
         )
     except ValueError as exc:
         raise FitError(str(exc)) from exc
+    # Baking on the key frames: what Blender plays there is the keys themselves.
+    on_keys = np.array_equal(first.frames, first.key_frames)
     for owner_plan, result in zip(plans, results):
         owner_plan.rotation.result = result
         owner_plan.accel_after = result.acceleration
-        if np.array_equal(first.frames, first.key_frames):
-            # Baking on the key frames: what Blender plays there is the keys themselves.
-            owner_plan.accel_before = result.key_acceleration
-        else:
-            owner_plan.accel_before = _played_acceleration(owner_plan.rotation, owner_plan.owner.rotation_mode)
+        owner_plan.accel_before = (result.key_acceleration if on_keys
+                                   else _played_acceleration(owner_plan.rotation, owner_plan.owner.rotation_mode))
 
 
 @contextmanager

@@ -18,6 +18,7 @@ nearest to each other, so baked F-curves have no flips or 2π jumps; each can al
 import numpy as np
 
 from .core import quaternion
+from .core.manifold import norm
 from .core.quaternion import multiply as quaternion_multiply
 
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
@@ -66,7 +67,7 @@ def normalize_quaternions(quats):
     quats = _as_array(quats, 4, "quaternions")
     if not np.all(np.isfinite(quats)):
         raise ValueError("quaternions contain non-finite values")
-    norms = np.sqrt(np.einsum("...i,...i->...", quats, quats))[..., None]
+    norms = norm(quats, keepdims=True)
     if np.any(norms < 1e-12):
         index = np.unravel_index(int(np.argmin(norms)), norms.shape)[0]
         raise ValueError(f"quaternion {index} is zero: it is not a rotation")
