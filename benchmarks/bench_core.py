@@ -26,7 +26,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # report.py
 
 from blender_manifold_bezier.core import SO3, Euclidean, fit, interpolate  # noqa: E402
 from blender_manifold_bezier.core import quaternion as quat  # noqa: E402
-from blender_manifold_bezier.core import threads  # noqa: E402
+from blender_manifold_bezier.core import optimal, threads  # noqa: E402
+from blender_manifold_bezier.core.energy import acceleration_energy  # noqa: E402
+from blender_manifold_bezier.core.spline import from_velocities  # noqa: E402
 from report import Report, fmt, num  # noqa: E402
 
 
@@ -248,8 +250,56 @@ def main():
     report.headline(f"Smoothing {million_rows[-1][0]} takes **{million_rows[-1][1]:.3f} s per million rotations** "
                     f"({million_rows[-1][3]:.2f} × the same smoothing on R³); one track of {num(shapes[0][1])} keys "
                     f"takes {million_rows[0][1]:.3f} s per million.")
+    optimal_against_natural(report, repeats)
     if args.write_docs:
         report.write()
+
+
+def optimal_against_natural(report, repeats, n=10_000):
+    """method="optimal" against "natural" on n SO(3) keys: motion-capture-like keys (smooth, with 1° of jitter) and a
+    curved random walk (steps of 0.25 rad per component at uneven times)."""
+    rng = np.random.default_rng(7)
+    mocap, _ = mocap_keys(1, n, rng)
+    cases = [("motion capture", np.arange(n, dtype=float), mocap[0], (8.0 / (2 * np.pi)) ** 4),
+             ("curved walk", *random_keys(n, rng), 1.0)]
+    print(f"\nmethod='optimal' against 'natural', {num(n)} SO(3) keys")
+    print(f"{'keys':>16} {'call':>12} {'natural s':>10} {'optimal s':>10} {'ratio':>6} {'iterations':>10} "
+          f"{'objective / nat.':>16}")
+    rows = []
+    for label, times, keys, lam in cases:
+        data = quat.sign_continuous(keys)
+        for call, build in (("interpolate", lambda m: interpolate(SO3(), keys, times, method=m)),
+                            (f"fit lam={lam:.3g}", lambda m: fit(SO3(), keys, times, lam=lam, method=m))):
+            natural_s = best_time(lambda: build("natural"), repeats)
+            smoothing = () if call == "interpolate" else (data, lam)
+            # What build("optimal") does, timed once (it is slow), keeping the iteration count.
+            start_clock = time.perf_counter()
+            natural = build("natural")
+            nodes, velocities, info = optimal.optimize(SO3(), natural.times, *optimal.start_of(natural), *smoothing)
+            best = from_velocities(SO3(), natural.times, nodes, velocities)
+            optimal_s = time.perf_counter() - start_clock
+            ratio = objective(best, *smoothing) / objective(natural, *smoothing)
+            rows.append([label, call, natural_s, optimal_s, optimal_s / natural_s, info["iterations"], ratio])
+            print(f"{label:>16} {call:>12} {natural_s:>10.4f} {optimal_s:>10.3f} {optimal_s / natural_s:>6.0f} "
+                  f"{info['iterations']:>10} {ratio:>16.10f}")
+    print("target: optimal <= 5 x natural")
+    report.paragraph(
+        f"**method='optimal'** (the exact minimizer of the mean square acceleration, or of the smoothing objective) "
+        f"against the default 'natural' on {num(n)} SO(3) keys: motion-capture-like keys at one key a frame (an "
+        "8-frame cutoff for the fit) and a curved random walk at uneven times. Iterations: L-BFGS steps from the "
+        "natural spline. Last column: the objective (energy, or data + lam × energy) of 'optimal' over that of "
+        "'natural'. Target: at most 5 × the time of 'natural'."
+    )
+    report.table(["keys", "call", "natural s", "optimal s", "ratio", "iterations", "objective / natural"], rows)
+    return rows
+
+
+def objective(spline, data=None, lam=1.0):
+    """The objective that method="optimal" minimizes: ∫‖D²γ/dt²‖² dt, or Σ d²(p_i, d_i) + lam ∫‖D²γ/dt²‖² dt."""
+    value = acceleration_energy(spline)
+    if data is None:
+        return value
+    return lam * value + np.sum(SO3().dist(spline(spline.times), data) ** 2)
 
 
 if __name__ == "__main__":

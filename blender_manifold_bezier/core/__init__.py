@@ -4,6 +4,7 @@
 """
 
 from .bezier import bezier, weighted_mean
+from .energy import acceleration_energy, midpoint_acceleration
 from .manifold import Euclidean, Manifold, ManifoldError
 from .sphere import Sphere
 from .so3 import SO3
@@ -19,10 +20,12 @@ __all__ = [
     "ManifoldError",
     "SO3",
     "Sphere",
+    "acceleration_energy",
     "bezier",
     "bezier_patch",
     "fit",
     "interpolate",
     "interpolate_surface",
+    "midpoint_acceleration",
     "weighted_mean",
 ]

@@ -53,6 +53,10 @@ def key_spline(manifold, points, times=None, *, lam=0.0, weights=None, tangents=
     if periodic:
         if velocities is not None:
             raise ValueError("prescribed velocities are not supported on a closed loop")
+        if not hold_tolerance > 0.0:  # the closed spline itself (one cyclic solve), clamped across the seam too
+            spline = fit(manifold, points, times, lam=lam, weights=weights, periodic=True, evaluation=evaluation) \
+                if lam > 0.0 else interpolate(manifold, points, times, periodic=True, evaluation=evaluation)
+            return spline if tangents == "NATURAL" else _clamped_loop(manifold, spline, evaluation)
 
         def construct(p, t, w=None):
             return key_spline(manifold, p, t, lam=lam, weights=w, tangents=tangents, hold_tolerance=hold_tolerance,
@@ -92,6 +96,17 @@ def key_spline(manifold, points, times=None, *, lam=0.0, weights=None, tangents=
     if tangents == "CLAMPED":
         new = clamp(manifold, nodes, times, new, frozen=fixed, steps=steps)
     return from_velocities(manifold, times, nodes, new, evaluation, norm(steps), steps)
+
+
+def _clamped_loop(manifold, spline, evaluation):
+    """The closed spline with clamped tangents: node 0 (= node n) is clamped by both of its segments, the loop's
+    first and last (clamping only scales down, so its scale is the smaller of the two)."""
+    nodes = np.moveaxis(spline._nodes, 0, -2)
+    steps = spline.node_steps()
+    new = clamp(manifold, nodes, spline.times, spline._velocities, steps=steps)
+    first = norm(new[..., 0, :]) <= norm(new[..., -1, :])
+    new[..., 0, :] = new[..., -1, :] = np.where(first[..., None], new[..., 0, :], new[..., -1, :])
+    return from_velocities(manifold, spline.times, nodes, new, evaluation, norm(steps), steps)
 
 
 def holds(manifold, points, tolerance, distances=None):

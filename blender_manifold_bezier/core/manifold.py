@@ -100,7 +100,7 @@ class Manifold:
 
     def check_points(self, points, what="points"):
         """Validated float array of points on the manifold; raises ManifoldError naming the first bad index."""
-        points = np.array(points, dtype=float)
+        points = real_array(points, what, copy=True)
         if points.ndim == 0 or points.shape[-1] != self.point_dim:
             raise ManifoldError(
                 f"{what}: expected arrays with a last axis of length {self.point_dim} for {self!r}, "
@@ -195,6 +195,15 @@ class Euclidean(Manifold):
 
     def mean_velocity(self, x, points, weights, dweights):
         return np.einsum("...k,...kd->...d", dweights, points)
+
+
+def real_array(values, what, copy=False):
+    """values as a float array; raises ManifoldError on complex numbers (numpy's cast to float would silently drop
+    their imaginary parts)."""
+    array = np.asarray(values)
+    if np.iscomplexobj(array):
+        raise ManifoldError(f"{what}: complex numbers are not accepted (got {array.dtype}); give real coordinates")
+    return np.array(array, dtype=float) if copy else np.asarray(array, dtype=float)
 
 
 def norm(x, keepdims=False):

@@ -128,19 +128,23 @@ class SmoothingFactor:
         if size <= 0:
             return
         hl, hr = h[:-1], h[1:]
-        a0 = (hl + hr) / 3.0  # R
+        # For lam > 1 the matrix factored is (R + lam QᵀQ) / lam (the same L, D / lam): nothing overflows, and as
+        # lam / h³ grows it tends to QᵀQ, which is definite (the limit is the projection onto the least-squares
+        # line), so its condition stays bounded; 1/D then takes the 1/lam back.
+        r_scale, q_scale = (1.0 / lam, 1.0) if lam > 1.0 else (1.0, lam)
+        a0 = r_scale * (hl + hr) / 3.0  # R
         a1 = np.zeros(size)
-        a1[1:] = h[1:-1] / 6.0  # A[i, i-1]
+        a1[1:] = r_scale * h[1:-1] / 6.0  # A[i, i-1]
         a2 = np.zeros(size)
         if lam > 0.0:
             # Column j of Q (n × (n-2)): 1/h_{j-1}, -1/h_{j-1} - 1/h_j, 1/h_j at rows j-1, j, j+1.
             u, c, w = 1.0 / hl, -1.0 / hl - 1.0 / hr, 1.0 / hr
-            a0 = a0 + lam * (u * u + c * c + w * w)
-            a1[1:] += lam * (c[:-1] * u[1:] + w[:-1] * c[1:])
-            a2[2:] = lam * w[:-2] * u[2:]
+            a0 = a0 + q_scale * (u * u + c * c + w * w)
+            a1[1:] += q_scale * (c[:-1] * u[1:] + w[:-1] * c[1:])
+            a2[2:] = q_scale * w[:-2] * u[2:]
         d, l1, l2 = _ldl(a0, a1, a2)
         total = self.count * self.block
-        self.inverse_d = 1.0 / d
+        self.inverse_d = 1.0 / d / max(lam, 1.0)
         f1, f2 = np.zeros(total), np.zeros(total)
         f1[:size], f2[:size] = l1, l2
         self.forward = Recurrence(f1, f2, self.block)

@@ -19,15 +19,16 @@ The converged fit is the fixed point of the passes (the nodes a further pass no 
 track's passes run until a node-change rule puts it within 5e-7 rad of that fixed point; here (other manifolds,
 weights) a pass is kept only if it lowers Φ, which approximates it. The frozen frames make the fixed point a
 near-minimizer, not the minimizer, when the smoothing window spans strongly curved motion (docs/math.md, section
-5, says what converged means and how it is tested).
+5, says what converged means and how it is tested); method="optimal" (`optimal`) is the exact minimizer, with the
+true ∫‖D²γ/dt²‖² of the evaluated curve in place of the polygon energy.
 """
 
 import numpy as np
 
-from . import hermite, so3_tracks
+from . import hermite, optimal, so3_tracks
 from .development import develop, develop_points, from_columns, to_columns, undevelop
 from .manifold import norm
-from .periodic import closed
+from .periodic import closed, fit_loop
 from .spline import from_tracks, from_velocities, interpolate
 from .tracks import check_data, map_tracks, pair_names
 
@@ -37,7 +38,7 @@ MAX_PASSES = 8
 RELATIVE_TOL = 1e-4
 
 
-def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau", weights=None):
+def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="casteljau", weights=None, method="natural"):
     """The C¹ cubic smoothing spline near `points`: minimizes lam·∫‖γ''‖² dt + Σ w_i d²(γ(t_i), points_i) (on R^d it
     equals scipy.interpolate.make_smoothing_spline(times, points, w=weights, lam=lam)); lam = 0 interpolates.
     points (n, d), or (..., n, d) for several tracks sharing the times (each fitted on its own, in one vectorized
@@ -49,21 +50,39 @@ def fit(manifold, points, times=None, *, lam, periodic=False, evaluation="castel
     interpolates point i exactly (the limit w_i → ∞), so pinned points stay put while the others are smoothed.
 
     How weights enter (for whoever restructures the solver): every pass solves the Euclidean problem
-    min Σ w_i ‖e_i‖² + lam Σ_i E_i(e, m) over the developed node offsets e_i and slopes m_i (`hermite`), whose
-    normal matrix is W + lam ΣK_i with W = diag(w) on the offset unknowns (block-tridiagonal, 2 × 2 blocks). A
-    pinned offset is eliminated: its row becomes e_i = 0 and its column is dropped from the other rows, which keeps
-    the matrix symmetric positive definite. The data term of Φ is Σ w_i d²(p_i, d_i) with pinned terms 0."""
+    min Σ w_i ‖e_i‖² + lam Σ_i E_i(e, m) over the developed node offsets e_i and slopes m_i (`hermite`), in Reinsch
+    form with W⁻¹ = diag(1/w) (0 for a pin; points of weight 0 left out of the solve), or with three pins or more as
+    the normal matrix W + lam ΣK_i on (e_i, m_i), a pinned offset's row reading e_i = 0 and its column dropped. The data term of Φ is Σ w_i d²(p_i, d_i) with pinned terms 0.
+
+    method="optimal": on S² and SO(3), the nodes and velocities that minimize Φ = Σ w_i d²(p_i, d_i) +
+    lam·∫‖D²γ/dt²‖² dt of this curve exactly (`optimal`, started from the fit above; evaluation "casteljau" only);
+    on R^d the same spline."""
+    optimal.check_method(method)
+    if method == "optimal":
+        optimal.check_evaluation(manifold, evaluation)
+        if manifold.is_flat:  # the natural (smoothing) spline is the minimizer there
+            method = "natural"
     lam = float(lam)
     if not np.isfinite(lam) or lam < 0.0:
         raise ValueError(f"fit: lam must be finite and >= 0, got {lam!r}")
     if lam == 0.0:
-        return interpolate(manifold, points, times, periodic=periodic, evaluation=evaluation)
+        return interpolate(manifold, points, times, periodic=periodic, evaluation=evaluation, method=method)
+    if periodic and method == "natural":
+        weights = None if weights is None else _check_weights(weights, np.shape(points)[-2])
+        times, nodes, velocities, distances, steps = fit_loop(manifold, points, times, lam, weights)
+        return from_velocities(manifold, times, nodes, velocities, evaluation, distances, steps)
     if periodic:
         if weights is None:
-            return closed(lambda p, t: fit(manifold, p, t, lam=lam, evaluation=evaluation), manifold, points, times,
-                          lam)
-        return closed(lambda p, t, w: fit(manifold, p, t, lam=lam, evaluation=evaluation, weights=w), manifold,
-                      points, times, lam, weights=_check_weights(weights, np.shape(points)[-2]))
+            return closed(lambda p, t: fit(manifold, p, t, lam=lam, evaluation=evaluation, method=method), manifold,
+                          points, times, lam)
+        return closed(lambda p, t, w: fit(manifold, p, t, lam=lam, evaluation=evaluation, weights=w, method=method),
+                      manifold, points, times, lam, weights=_check_weights(weights, np.shape(points)[-2]))
+    if method == "optimal" and not manifold.is_flat:
+        start = fit(manifold, points, times, lam=lam, weights=weights)
+        data, _, _ = check_data(manifold, points, times)
+        weights = None if weights is None else _check_weights(weights, len(start.times))
+        nodes, velocities, _ = optimal.optimize(manifold, start.times, *optimal.start_of(start), data, lam, weights)
+        return from_velocities(manifold, start.times, nodes, velocities, evaluation)
     if weights is None and so3_tracks.applies(manifold):
         return from_tracks(manifold, evaluation, *so3_tracks.fit(manifold, points, times, lam))
     points, times, _ = check_data(manifold, points, times)

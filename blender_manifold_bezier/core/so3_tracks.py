@@ -43,7 +43,7 @@ from . import threads
 from .manifold import CUT_LOCUS_MARGIN
 from .shared_solve import SmoothingFactor, solve_precision
 from .so3 import SO3
-from .tracks import check_data, pair_names
+from .tracks import check_data, pair_names, unresolved_spacing
 
 #: numbers a component per block of knots in the elementwise stages (the block's temporaries stay in cache).
 BLOCK_NUMBERS = 32768
@@ -651,12 +651,16 @@ def _load(points, block):
 def _tracks_of(points, times):
     """(points (M, n, 4) float64, lead shape, times (n,)) when points and times have the shapes and the times the
     values `check_data` accepts (the point values are checked during the passes); else None."""
+    if np.iscomplexobj(points) or np.iscomplexobj(times):
+        return None
     points = np.asarray(points, dtype=float)
     if points.ndim < 2 or points.shape[-1] != 4 or points.shape[-2] < 2 or 0 in points.shape[:-2]:
         return None
     n = points.shape[-2]
     times = np.arange(n, dtype=float) if times is None else np.asarray(times, dtype=float)
     if times.shape != (n,) or not np.isfinite(times).all() or (np.diff(times) <= 0.0).any():
+        return None
+    if unresolved_spacing(times).any():
         return None
     return points.reshape((-1, n, 4)), points.shape[:-2], times
 

@@ -19,11 +19,11 @@ angle. Cost O(n).
 
 import numpy as np
 
-from . import development, hermite, so3_tracks
+from . import development, hermite, optimal, so3_tracks
 from .bezier import EVALUATIONS, bernstein, casteljau, casteljau_jvp, weighted_mean
 from .manifold import ManifoldError, norm
-from .periodic import closed
-from .tracks import check_data, map_tracks
+from .periodic import closed, interpolate_loop
+from .tracks import check_data, close_times, map_tracks
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
 BLOCK = 2048
@@ -198,14 +198,30 @@ class _Packed:
 
 
 # --- construction ------------------------------------------------------------------------------------------------
-def interpolate(manifold, points, times=None, *, periodic=False, evaluation="casteljau"):
+def interpolate(manifold, points, times=None, *, periodic=False, evaluation="casteljau", method="natural"):
     """The C¹ cubic spline through `points` (n, d) at `times` (n,) (default 0..n-1) minimizing mean square
     acceleration on R^d: the natural cubic spline there, its development-based counterpart on a manifold.
 
     periodic=True: a closed loop, C¹ at the seam too; `points` is the loop without repeating its first point and
-    `times` has n+1 entries, the last one closing the loop (default 0..n); on R^d scipy's periodic cubic spline."""
+    `times` has n+1 entries, the last one closing the loop (default 0..n); on R^d scipy's periodic cubic spline.
+
+    method="optimal": on S² and SO(3), the velocities that minimize ∫‖D²γ/dt²‖² dt of this curve exactly
+    (`optimal`, started from the development construction; evaluation "casteljau" only); on R^d the same spline."""
+    optimal.check_method(method)
+    if method == "optimal":
+        optimal.check_evaluation(manifold, evaluation)
+        if manifold.is_flat:  # the natural (smoothing) spline is the minimizer there
+            method = "natural"
+    if periodic and method == "natural":
+        times, nodes, velocities, distances, logs = interpolate_loop(manifold, points, times)
+        return from_velocities(manifold, times, nodes, velocities, evaluation, distances, logs)
     if periodic:
-        return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation), manifold, points, times)
+        return closed(lambda p, t: interpolate(manifold, p, t, evaluation=evaluation, method=method), manifold,
+                      points, times)
+    if method == "optimal" and not manifold.is_flat:
+        start = interpolate(manifold, points, times)
+        nodes, velocities, _ = optimal.optimize(manifold, start.times, *optimal.start_of(start))
+        return from_velocities(manifold, start.times, nodes, velocities, evaluation)
     if so3_tracks.applies(manifold):
         return from_tracks(manifold, evaluation, *so3_tracks.interpolate(manifold, points, times))
     points, times, distances = check_data(manifold, points, times)
@@ -257,8 +273,9 @@ def from_velocities(manifold, times, nodes, velocities, evaluation="casteljau", 
             index = np.argwhere(too_far)[0]
             i = int(index[-1])
             track = f" of track {tuple(int(j) for j in index[:-1])}" if len(index) > 1 else ""
+            cause = close_times(times) or "the data move too much between these points, add points in between"
             raise ManifoldError(
                 f"segment {i}{track} (times {times[i]:g} to {times[i + 1]:g}): its control points are too far apart "
-                "for a unique geodesic; the data move too much between these points, add points in between"
+                f"for a unique geodesic; {cause}"
             )
     return BezierSpline._velocity_form(manifold, times, nodes, velocities, evaluation, node_steps)
