@@ -27,7 +27,7 @@ On each clip, each on its own copy of the action:
   across sign flips; this favours Decimate), its error parameter bisected so that its maximum angular error as
   played equals ours. Both errors are measured the same way: the rotation Blender plays (per-channel curves,
   normalized) at every frame and 4 sub-frames per frame, against what the input played before (for ours, across a
-  sign flip, the rotation spline through the keys: see docs/simplify.md).
+  sign flip and where its bent handles reach, the rotation spline through the keys: see docs/simplify.md).
 
 Printed: the keys before, ours and Decimate's, their ratio (target ≥ 2), the times and the ratio ours / Fit
 Rotations (target ≤ 2), and the time of each of our phases. --quick runs 10 bones × 1000 frames. With --write-docs
@@ -278,7 +278,9 @@ def targets(rig):
         frames = keys[0].frames
         _c, samples, _i = compute.check_times(frames)
         played = np.stack([simplify_plan.bezier.evaluate(k, samples) for k in keys], axis=1)
-        _target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
+        smoothed = any(fc.auto_smoothing != 'NONE' for fc in curves)
+        _target, quats = compute.rotation_target("QUATERNION", frames, samples, played,
+                                                 reach=compute.BENT_REACH if smoothed else 1)
         out.append((samples, quats))
     return out
 

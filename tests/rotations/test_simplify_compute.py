@@ -153,6 +153,38 @@ def test_sign_flips_are_repaired_and_the_result_is_continuous():
     assert np.allclose(np.abs(np.einsum("ij,ij->i", prob.quats[at_frames], q)), 1.0)
 
 
+@pytest.mark.parametrize("reach", [1, 3, 12])
+def test_a_jump_makes_the_target_the_spline_within_its_reach_except_on_straight_segments(reach):
+    """One sign flip between keys 20 and 21 of 40 linear keys, two segments curved (as bent handles would curve
+    them). Across the flip, and on a curved segment within ``reach`` of it, the target is the rotation spline
+    through the keys (the core's interpolate, an oracle independent of the target's code); everywhere else it is
+    what was played, re-signed: a straight segment plays its two keys and nothing else, however near the flip."""
+    frames = np.arange(1.0, 41.0)
+    q = modes.sign_continuous(smooth_quaternions(frames, seed=14))
+    stored = q * np.where(frames >= 21.0, -1.0, 1.0)[:, None]
+    _cand, samples, _ci = compute.check_times(frames)
+    segment = np.clip(np.searchsorted(frames, samples, side="right") - 1, 0, len(frames) - 2)
+    u = samples - frames[segment]
+    played = stored[segment] + (stored[segment + 1] - stored[segment]) * u[:, None]  # linear keys
+    wobble = 1e-3 * np.sin(np.pi * u)[:, None] * np.array([0.0, 1.0, -1.0, 0.5])
+    curved = np.isin(segment, [12, 26])  # 7 and 6 segments from the flip (segment 19): curved by its handles
+    played = np.where(curved[:, None], played + wobble, played)
+    target, quats = compute.rotation_target("QUATERNION", frames, samples, played, reach=reach)
+    spline = modes.sign_continuous(interpolate(SO3(), q, frames)(samples))
+    spline *= np.sign(np.einsum("ij,ij->i", spline, target))[:, None]
+    distance = np.abs(segment - 19)
+    as_spline = np.all(np.abs(target - spline) < 1e-12, axis=1)
+    sign = np.where(frames[segment] >= 21.0, -1.0, 1.0)[:, None]
+    as_played = np.all(np.abs(target - sign * played) < 1e-12, axis=1)
+    on_key = np.isin(samples, frames)
+    inside = ~on_key
+    assert as_spline[inside & (distance == 0)].all()
+    bent = inside & (distance > 0) & (distance <= reach) & curved
+    assert bent.any() == (reach >= 7) and as_spline[bent].all()
+    assert as_played[inside & (distance > 0) & ~bent].all()
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", quats[on_key], q)), 1.0)
+
+
 def test_a_hold_is_two_keys_and_exactly_constant():
     frames = np.arange(1.0, 151.0)
     q = smooth_quaternions(frames, seed=4)

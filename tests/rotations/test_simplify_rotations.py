@@ -167,12 +167,14 @@ def test_pose_bones_with_sign_flips_play_within_the_tolerance(ext):
     core = importlib.import_module("blender_manifold_bezier.core")
     targets = {}
     for name in ("A", "B"):
-        # The target between frames: what Blender played, except next to a flip (the segment across it and the
-        # two beside it, whose handles the flip bends), where it is the C¹ rotation spline through the keys.
+        # The target between frames: what Blender played, except near a flip (the segment across it and the
+        # BENT_REACH on either side, whose automatic handles Blender's Continuous Acceleration smoothing bends),
+        # where it is the C¹ rotation spline through the keys.
         path = rig.pose.bones[name].path_from_id("rotation_quaternion")
+        assert all(fc.auto_smoothing == 'CONT_ACCEL' for fc in curves_of(rig, path, 4))
         values = np.stack([keys_of(fc)[1] for fc in curves_of(rig, path, 4)], axis=1)
-        flip = np.einsum("ij,ij->i", values[1:], values[:-1]) < 0.0
-        near = flip | np.concatenate(([False], flip[:-1])) | np.concatenate((flip[1:], [False]))
+        flip = np.flatnonzero(np.einsum("ij,ij->i", values[1:], values[:-1]) < 0.0)
+        near = np.abs(np.arange(len(frames) - 1)[:, None] - flip[None, :]).min(axis=1) <= BENT_REACH
         segment = np.clip(np.floor(times).astype(int) - 1, 0, len(frames) - 2)
         target = played(rig, path, "QUATERNION", times)
         spline = core.interpolate(core.SO3(), quats[name], frames)(times)
@@ -187,6 +189,42 @@ def test_pose_bones_with_sign_flips_play_within_the_tolerance(ext):
         assert angle_between(between, targets[name]).max() <= TOLERANCE + MEASURE
         values = np.stack([keys_of(fc)[1] for fc in curves_of(rig, path, 4)], axis=1)
         assert np.einsum("ij,ij->i", values[1:], values[:-1]).min() > 0.0
+
+
+#: Segments on either side of a jump that Blender's Continuous Acceleration smoothing bends (docs/simplify.md).
+BENT_REACH = 12
+
+
+@pytest.mark.parametrize("smoothing", ["CONT_ACCEL", "NONE"])
+def test_a_flip_bends_smoothed_handles_far_away_and_the_target_is_the_spline_there(ext, smoothing):
+    """One sign flip in the middle of a dense capture. With Continuous Acceleration smoothing (Blender's default
+    for new F-curves) the flip bends automatic handles several keys away: Blender plays a wobble there (measured
+    with fcurve.evaluate against the rotation spline through the keys) and the result plays the spline there
+    instead. Without smoothing only the segments next to the flip are bent: two keys away the result plays what
+    Blender played."""
+    frames = np.arange(1.0, 81.0)
+    quats = dense_rotations(frames, seed=21)
+    flipped = quats * np.where(frames >= 41.0, -1.0, 1.0)[:, None]  # the flip: between frames 40 and 41
+    obj = new_object("Thing", "QUATERNION")
+    key_channels(obj, "QUATERNION", frames, flipped)
+    curves = curves_of(obj, "rotation_quaternion", 4)
+    for fc in curves:
+        fc.auto_smoothing = smoothing
+        fc.update()
+    core = importlib.import_module("blender_manifold_bezier.core")
+    away = check_times(37.0, 39.0)  # 2 and 3 segments before the flip
+    spline = core.interpolate(core.SO3(), quats, frames)(away)
+    before = played(obj, "rotation_quaternion", "QUATERNION", away)
+    wobble = angle_between(before, spline).max()
+    select_objects(obj)
+    assert run_simplify() == {'FINISHED'}
+    after = played(obj, "rotation_quaternion", "QUATERNION", away)
+    if smoothing == "CONT_ACCEL":
+        assert wobble > 0.25 * TOLERANCE, wobble
+        assert angle_between(after, spline).max() <= TOLERANCE + MEASURE
+    else:
+        assert wobble < 1e-4, wobble
+        assert angle_between(after, before).max() <= TOLERANCE + MEASURE
 
 
 def test_euler_wraps_are_made_continuous(ext):

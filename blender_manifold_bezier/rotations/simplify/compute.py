@@ -5,9 +5,11 @@ Numpy only: it works on the arrays the plan read (see :mod:`.summary`) and makes
    is what Blender plays now, per channel, in the owner's rotation mode. Where two consecutive keys store their
    rotations in representations that are not continuous (a quaternion sign flip, an Euler wrap by 2π or a switch to
    the other Euler triple, an axis-angle axis flip), Blender's per-channel interpolation between them is not a
-   motion anyone meant, and the handles of the keys next to the jump are bent by it: there, and on the segments
-   next to it, the target between the keys is the C¹ spline on SO(3) through the keys' rotations (the core's
-   `interpolate`). The target channels are made continuous once (signs, turns), so the written curves are too.
+   motion anyone meant, and the automatic handles of the keys near the jump are bent by it (the two next to it,
+   or, with Blender's Continuous Acceleration smoothing, BENT_REACH keys on either side): there the target between
+   the keys is the C¹ spline on SO(3) through the keys' rotations (the core's `interpolate`), except on straight
+   (linear) segments, which play their two keys only. The target channels are made continuous once (signs,
+   turns), so the written curves are too.
 2. **Holds and loops.** A stretch between original keys where a channel group (rotation, location) plays a
    constant is a hold: its ends become keys with flat handles and it stays exactly constant. A rotation with a
    Cycles modifier is a loop: its first and last key share one slope.
@@ -91,10 +93,12 @@ def _repair(mode, keys):
     return repaired, sign, shift, ok
 
 
-def rotation_target(mode, key_frames, samples, played):
+def rotation_target(mode, key_frames, samples, played, *, reach=1):
     """The target channel values (M, c) and unit quaternions (M, 4) of a rotation played as ``played`` (M, c) at
-    ``samples``, keyed on ``key_frames`` (each one of the samples). See the module's step 1. Raises ValueError for
-    keys that are no rotation (a zero quaternion) or keys a half-turn apart across a broken segment."""
+    ``samples``, keyed on ``key_frames`` (each one of the samples). See the module's step 1. ``reach``: how many
+    segments on either side of a jump its bent handles reach (1 for automatic handles computed from the two
+    neighbours; BENT_REACH when Blender smooths automatic handles over the whole curve). Raises ValueError for keys
+    that are no rotation (a zero quaternion) or keys a half-turn apart across a broken segment."""
     played = np.asarray(played, dtype=float)
     at_keys = np.searchsorted(samples, key_frames)
     keys = played[at_keys]
@@ -103,16 +107,45 @@ def rotation_target(mode, key_frames, samples, played):
     segment = np.clip(np.searchsorted(key_frames, samples, side="right") - 1, 0, max(n - 2, 0))
     target = sign[segment, None] * played + shift[segment]
     if n >= 2:
-        broken = ~(ok[:-1] & ok[1:] & (sign[:-1] == sign[1:]) & np.all(shift[:-1] == shift[1:], axis=1))
-        if broken.any():
-            # The keys next to a jump get handles bent by it: their other segments are not trusted either.
-            broken = broken | np.concatenate(([False], broken[:-1])) | np.concatenate((broken[1:], [False]))
-            inside = broken[segment] & ~np.isin(np.arange(len(samples)), at_keys)
+        jump = ~(ok[:-1] & ok[1:] & (sign[:-1] == sign[1:]) & np.all(shift[:-1] == shift[1:], axis=1))
+        if jump.any():
+            on_key = np.zeros(len(samples), dtype=bool)
+            on_key[at_keys] = True
+            # The keys near a jump get handles bent by it: their segments are not trusted either, except straight
+            # ones (a linear segment plays its two keys and nothing else).
+            near = _widen(jump, reach) & (jump | ~_straight(key_frames, keys, samples, played, segment, on_key))
+            inside = near[segment] & ~on_key
             if inside.any():
                 target[inside] = _spline_target(mode, key_frames, repaired, samples[inside], segment[inside])
     target[at_keys] = repaired
     quats = rotation_modes.to_quaternions(target, mode)
     return target, quats
+
+
+#: Segments on either side of a jump whose handles it bends when Blender smooths automatic handles over the whole
+#: curve (Continuous Acceleration, its default for new F-curves): there each handle depends on every key, the
+#: influence shrinking by about 2 - sqrt(3) = 0.27 per key, so a jump of 2 (a quaternion sign flip) still moves
+#: handles 10 keys away by some 1e-6, and 12 keys away by less than 1e-7.
+BENT_REACH = 12
+
+
+def _widen(marks, reach):
+    """``marks`` (n,) and every entry within ``reach`` places of a marked one."""
+    marked = np.flatnonzero(marks)
+    counts = np.zeros(len(marks) + 1, dtype=np.int64)
+    np.add.at(counts, np.maximum(marked - reach, 0), 1)
+    np.add.at(counts, np.minimum(marked + reach + 1, len(marks)), -1)
+    return np.cumsum(counts[:-1]) > 0
+
+
+def _straight(key_frames, keys, samples, played, segment, on_key):
+    """(n-1,) segments on which every channel plays the straight line between its two keys."""
+    u = (samples - key_frames[segment]) / (key_frames[segment + 1] - key_frames[segment])
+    line = keys[segment] + (keys[segment + 1] - keys[segment]) * u[:, None]
+    off = np.any(np.abs(played - line) > 1e-6 * (1.0 + np.abs(line)), axis=1) & ~on_key
+    curved = np.zeros(len(key_frames) - 1, dtype=bool)
+    curved[segment[off]] = True
+    return ~curved
 
 
 def _spline_target(mode, key_frames, repaired, times, segment):
@@ -304,7 +337,8 @@ def compute(summary, progress=None):
 def _problem_of(plan, settings):
     mode = plan.rotation_mode
     try:
-        target, quats = rotation_target(mode, plan.key_frames, plan.samples, plan.rotation)
+        target, quats = rotation_target(mode, plan.key_frames, plan.samples, plan.rotation,
+                                        reach=BENT_REACH if plan.smoothed_handles else 1)
     except ValueError as exc:
         raise FitError(f"{plan.label}: {exc}") from exc
     rotation_channels = target.shape[1]
@@ -334,11 +368,28 @@ def sparse_result(samples, candidate_index, target, mode, tolerance, *, names, f
     (M, c) continuous channel values in rotation ``mode`` at the samples; candidate_index (n,): where keys may be;
     forced (n,): candidates that must be keys (e.g. every original key frame in Interpolate); fixed (c,): channels
     not written; names: (data_path, index) per channel. Returns an OwnerResult (keys per channel, errors as played)."""
-    target = np.asarray(target, dtype=float)
-    channels = target.shape[1]
-    quats = rotation_modes.to_quaternions(target, mode)
-    prob = problem(samples, candidate_index, target, quats,
-                   np.zeros(channels, dtype=bool) if fixed is None else fixed, rotation_channels=channels,
-                   tolerance=tolerance, forced=forced, cyclic=cyclic)
-    segments = fitting.simplify([prob], mode, channels)[0]
-    return result(prob, segments, mode, channels, names)
+    return sparse_results([dict(samples=samples, candidate_index=candidate_index, target=target, mode=mode,
+                                tolerance=tolerance, names=names, forced=forced, fixed=fixed, cyclic=cyclic)])[0]
+
+
+def sparse_results(requests):
+    """`sparse_result` for many tracks: ``requests``, one dict of its arguments per track. The tracks of one rotation
+    mode and channel count are searched together (each trial step is one vectorized pass over all of them, as
+    Simplify Rotations does for an armature). Returns the OwnerResults in the order of the requests."""
+    groups = {}
+    for number, request in enumerate(requests):
+        target = np.asarray(request["target"], dtype=float)
+        mode, channels = request["mode"], target.shape[1]
+        fixed = request.get("fixed")
+        prob = problem(request["samples"], request["candidate_index"], target,
+                       rotation_modes.to_quaternions(target, mode),
+                       np.zeros(channels, dtype=bool) if fixed is None else fixed, rotation_channels=channels,
+                       tolerance=request["tolerance"], forced=request.get("forced"),
+                       cyclic=request.get("cyclic", False))
+        groups.setdefault((mode, channels), []).append((number, prob, request["names"]))
+    out = [None] * len(requests)
+    for (mode, channels), members in groups.items():
+        segments = fitting.simplify([prob for _number, prob, _names in members], mode, channels)
+        for (number, prob, names), found in zip(members, segments):
+            out[number] = result(prob, found, mode, channels, names)
+    return out

@@ -209,40 +209,20 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
     C = batch.Y.shape[1]
     a = batch.first.copy()
     limit = batch.next_forced[a]
-    length = np.ones(B, dtype=np.int64)
+    length = np.ones(B, dtype=np.int64)  # the last accepted segment's length (candidates): the first trial's
     b = np.minimum(a + length, limit)
-    good = np.full(B, -1)
-    bad = np.full(B, -1)
+    good = np.full(B, -1)  # the longest end that fitted so far (-1: none yet)
+    bad = np.full(B, -1)  # the shortest end that did not (-1: none yet)
     good_p1 = np.zeros((B, C))
     good_p2 = np.zeros((B, C))
-    slope = batch.seam.copy()
     start_free = ~batch.cyclic.copy()
     active = np.ones(B, dtype=bool)
-    out = [dict(keys=[int(batch.first[i])], p1=[], p2=[], failed=[]) for i in range(B)]
-
-    def accept(i, end, p1, p2, failed=False):
-        record = out[i]
-        record["keys"].append(int(end))
-        record["p1"].append(np.array(p1))
-        record["p2"].append(np.array(p2))
-        if failed:
-            record["failed"].append(len(record["keys"]) - 2)
-        span = batch.T[end] - batch.T[a[i]]
-        slope[i] = 3.0 * (batch.Y[batch.cs[end]] - p2) / span
-        length[i] = max(int(end - a[i]), 1)
-        a[i] = end
-        start_free[i] = True
-        good[i] = bad[i] = -1
-        if end >= batch.last[i]:
-            active[i] = False
-            return
-        limit[i] = batch.next_forced[end]
-        b[i] = min(end + length[i], limit[i])
-
+    # accepted segments, in the order found: (track, end key, p1, p2, failed)
+    found_track, found_end, found_p1, found_p2, found_failed = [], [], [], [], []
     while active.any():
         track = np.flatnonzero(active)
         ta, tb = a[track], b[track]
-        idx, seg, starts, basis, P0, P1, P2, P3 = batch.controls(track, ta, tb, slope[track], start_free[track])
+        idx, seg, starts, basis, P0, P1, P2, P3 = batch.controls(track, ta, tb, batch.seam[track], start_free[track])
         values = batch.play(track, idx, seg, basis, P0, P1, P2, P3)
         if not passes:
             ok = batch.within(track, idx, seg, starts, values)
@@ -250,41 +230,74 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             excess = []
             ok = batch.within(track, idx, seg, starts, values, excess=excess)
             if not ok.all():
-                ok, P1, P2 = _minimax(batch, track, ta, tb, slope[track], start_free[track], seg, ok, P1, P2,
+                ok, P1, P2 = _minimax(batch, track, ta, tb, batch.seam[track], start_free[track], seg, ok, P1, P2,
                                       excess[0], passes)
-        for j, i in enumerate(track):
-            if ok[j]:
-                good[i], good_p1[i], good_p2[i] = b[i], P1[j], P2[j]
-                if b[i] >= limit[i] or (bad[i] >= 0 and bad[i] - good[i] <= 1):
-                    accept(i, good[i], good_p1[i], good_p2[i])
-                elif bad[i] < 0:
-                    b[i] = min(a[i] + 2 * (b[i] - a[i]), limit[i])
-                else:
-                    b[i] = (good[i] + bad[i]) // 2
-                continue
-            bad[i] = b[i]
-            if good[i] >= 0:
-                if bad[i] - good[i] <= 1:
-                    accept(i, good[i], good_p1[i], good_p2[i])
-                else:
-                    b[i] = (good[i] + bad[i]) // 2
-            elif b[i] - a[i] > 1:
-                b[i] = a[i] + (b[i] - a[i]) // 2
-            else:
-                accept(i, b[i], P1[j], P2[j], failed=True)
+        # the bracket [good, bad) of every trial's track, and the trial's result kept where it fitted
+        good_t = np.where(ok, tb, good[track])
+        bad_t = np.where(ok, bad[track], tb)
+        good_p1[track[ok]], good_p2[track[ok]] = P1[ok], P2[ok]
+        lim = limit[track]
+        done = (good_t >= lim) | ((bad_t >= 0) & (bad_t - good_t <= 1))
+        single = ~ok & (tb - ta <= 1)  # not even one step fits: kept as it is (reported as failed)
+        done |= single
+        # the next trial: doubling until a trial fails, then bisection of the bracket
+        upper = np.where(bad_t >= 0, bad_t - 1, lim)
+        lower = np.maximum(good_t + 1, ta + 1)
+        nxt = np.where(bad_t >= 0, (np.maximum(good_t, ta) + bad_t) // 2, ta + 2 * (tb - ta))
+        nxt = np.clip(nxt, lower, upper)
+        good[track], bad[track] = good_t, bad_t
+        b[track] = nxt
+        finished = track[done]
+        if len(finished):
+            ends = np.where(single[done], tb[done], good_t[done])
+            p1 = np.where(single[done][:, None], P1[done], good_p1[finished])
+            p2 = np.where(single[done][:, None], P2[done], good_p2[finished])
+            found_track.append(finished)
+            found_end.append(ends)
+            found_p1.append(p1)
+            found_p2.append(p2)
+            found_failed.append(single[done])
+            length[finished] = np.maximum(ends - a[finished], 1)
+            a[finished] = ends
+            start_free[finished] = True
+            good[finished] = bad[finished] = -1
+            over = ends >= batch.last[finished]
+            active[finished[over]] = False
+            going = finished[~over]
+            limit[going] = batch.next_forced[a[going]]
+            b[going] = np.minimum(a[going] + length[going], limit[going])
         if progress is not None:
             progress(int(B - active.sum()), B)
-    keys = np.concatenate([record["keys"] for record in out])
-    p1 = np.concatenate([np.reshape(record["p1"], (-1, C)) for record in out])
-    p2 = np.concatenate([np.reshape(record["p2"], (-1, C)) for record in out])
-    counts = np.array([len(record["keys"]) for record in out])
+    return _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_failed)
+
+
+def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_failed):
+    """Segments per problem from the accepted segments (in the order found), with aligned handles where they
+    keep the tolerance."""
+    B = len(problems)
+    C = batch.Y.shape[1]
+    track = np.concatenate(found_track)
+    order = np.argsort(track, kind="stable")  # per track, in the order found (along the track)
+    track = track[order]
+    ends = np.concatenate(found_end)[order]
+    p1 = np.concatenate(found_p1)[order].reshape(-1, C)
+    p2 = np.concatenate(found_p2)[order].reshape(-1, C)
+    failed = np.concatenate(found_failed)[order]
+    per_track = np.bincount(track, minlength=B)
+    counts = per_track + 1
+    segment_start = np.cumsum(per_track) - per_track
+    keys = np.empty(counts.sum(), dtype=np.int64)
+    key_start = np.cumsum(counts) - counts
+    keys[key_start] = batch.first
+    rank = np.arange(len(track)) - segment_start[track]
+    keys[key_start[track] + rank + 1] = ends
     _align(batch, keys, counts, p1, p2)
     results = []
-    key_start = np.cumsum(counts) - counts
-    for i, record in enumerate(out):
+    for i in range(B):
         k0, k1 = key_start[i], key_start[i] + counts[i]
-        s0, s1 = k0 - i, k1 - i - 1  # segments: one fewer than keys per track
-        results.append(Segments(keys[k0:k1] - batch.first[i], p1[s0:s1], p2[s0:s1], record["failed"]))
+        s0, s1 = segment_start[i], segment_start[i] + per_track[i]
+        results.append(Segments(keys[k0:k1] - batch.first[i], p1[s0:s1], p2[s0:s1],
+                                [int(j) for j in np.flatnonzero(failed[s0:s1])]))
     return results
 
 

@@ -49,7 +49,9 @@ def read_curve(fcurve, codes):
         arrays[name] = buffer.astype(float).reshape(n, 2)
     raw = np.empty(n, dtype=np.int32)
     points.foreach_get("interpolation", raw)
-    interpolation = np.array([codes.get(int(value), -1) for value in raw], dtype=np.int64) if n else raw
+    table = np.full(max(codes) + 2, -1, dtype=np.int64)  # Blender's codes -> ours; the last entry: the others
+    table[list(codes)] = list(codes.values())
+    interpolation = table[np.clip(raw, -1, len(table) - 1)]
     return bezier.CurveKeys(arrays["co"], arrays["handle_left"], arrays["handle_right"], interpolation)
 
 
@@ -142,6 +144,7 @@ def _plan_owner(owner, settings, summary, seen, codes):
         _played_all(rotation, samples), channels,
         location=None if location is None else _played_all(location, samples),
         cyclic=cyclic, owner=owner, action=action, slot_identifier=compat.slot_identifier(id_data),
+        smoothed_handles=any(curve.fcurve is not None and curve.fcurve.auto_smoothing != 'NONE' for curve in rotation),
     )
     seen[key] = plan
     summary.plans.append(plan)

@@ -34,6 +34,7 @@ class OwnerPlan:
     channels: list
     location: np.ndarray = None
     cyclic: bool = False
+    smoothed_handles: bool = False  # automatic handles smoothed over the whole curve (see compute.BENT_REACH)
     owner: object = None
     action: object = None
     slot_identifier: object = None
