@@ -18,6 +18,7 @@ import numpy as np
 from ..core import quaternion
 from . import fitting
 from . import modes as rotation_modes
+from . import sparse
 from .settings import FitError
 
 #: rotation tracks fitted per vectorized call (the progress counter moves once per call).
@@ -124,6 +125,8 @@ def _fit_rotations(chunk, settings):
         # Baking on the key frames: what Blender plays there is the keys themselves.
         owner_plan.accel_before = (result.key_acceleration if track.on_keys
                                    else _played_acceleration(track, owner_plan.rotation_mode))
+    if settings.key_style == "SPARSE":
+        sparse.reduce(plans, settings)
 
 
 def _join_velocities(track, mode):

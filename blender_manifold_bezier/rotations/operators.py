@@ -157,6 +157,8 @@ def draw_fit_rotation_settings(layout, settings, scene):
     column.prop(settings, "blend_in")
     column.prop(settings, "blend_out")
     layout.prop(settings, "key_style")
+    if settings.key_style == 'SPARSE':
+        layout.prop(settings, "tolerance")
     layout.prop(settings, "include_location")
     layout.prop(settings, "target")
 

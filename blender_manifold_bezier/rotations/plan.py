@@ -18,6 +18,7 @@ import numpy as np
 from .. import compat
 from . import fitting
 from . import modes as rotation_modes
+from . import sparse
 from .read import Channels
 from .settings import FitError
 from .summary import FitSummary, OwnerPlan, TrackPlan
@@ -266,6 +267,8 @@ def _track_plan(channels, settings, scene, owner, summary, rotation):
         frames = fitting.bake_frames(start, end, settings.step, keys=fitted)
     except ValueError as exc:
         raise FitError(f"{owner.label}: {exc}") from exc
+    if rotation and settings.key_style == "SPARSE":  # baked on the check times: the fit's values are the target
+        frames = sparse.sample_times(frames, fitted)
     existing = [channels.existing_frames(index) for index in range(len(channels.curves))]
     track = TrackPlan(channels.data_path, fitted, channels.sample(fitted), frames, existing, periodic=periodic,
                       between_budget=fitting.between_budget(settings.key_style))

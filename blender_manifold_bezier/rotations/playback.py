@@ -13,13 +13,16 @@ import numpy as np
 
 from . import fitting
 from . import modes as rotation_modes
+from . import sparse
 
 
 def measure(summary):
     """Fill in played_deviation and between_deviation of every written track's result."""
     for owner_plan in summary.plans:
         track = owner_plan.rotation
-        if track.written is not None:
+        if track.written is not None and track.sparse is not None:
+            sparse.measure(owner_plan)
+        elif track.written is not None:
             _measure_rotation(track, owner_plan.rotation_mode)
         if owner_plan.location is not None and owner_plan.location.written is not None:
             _measure_location(owner_plan.location)

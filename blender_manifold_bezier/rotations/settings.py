@@ -39,8 +39,8 @@ FRAME_RANGE_ITEMS = (
     ("CUSTOM", "Custom", "The frames below (within the keys)"),
 )
 #: How baked keys are interpolated: Bézier keys whose aligned handles follow the spline's velocity (what is played
-#: then follows the spline between the baked keys too: the default), Blender's auto-clamped Bézier keys, or
-#: straight lines.
+#: then follows the spline between the baked keys too: the default), Blender's auto-clamped Bézier keys, straight
+#: lines, or the fewest Bézier keys that play the spline within the tolerance (`sparse`).
 KEY_STYLE_ITEMS = (
     ("SPLINE", "Spline Handles",
      "Bézier keys with aligned handles along the spline's velocity, so the curves also follow the spline "
@@ -48,6 +48,9 @@ KEY_STYLE_ITEMS = (
     ("AUTO_CLAMPED", "Auto Clamped",
      "Bézier keys with Blender's auto-clamped handles (between baked keys they drift from the spline)"),
     ("LINEAR", "Linear", "Straight lines between the baked keys"),
+    ("SPARSE", "Sparse",
+     "The fewest Bézier keys (shared by the channels, handles per channel) that play the spline within the "
+     "tolerance at every frame and 4 sub-frames per frame; in Interpolate every original key stays a key"),
 )
 KEY_STYLES = tuple(identifier for identifier, _name, _description in KEY_STYLE_ITEMS)
 TANGENT_ITEMS = (
@@ -76,6 +79,14 @@ SOURCE_ITEMS = (
 )
 
 
+def tolerance_option(description=("Largest angle between the rotation played from the new keys and the one played "
+                                   "now, at every frame and at 4 sub-frames per frame")):
+    """The angular tolerance as a dataclass field: an angle (radians in Python, degrees in the UI), 0.1° by default.
+    Fit Rotations' Sparse key style and Simplify Rotations declare it with this (the method is shared)."""
+    return option(math.radians(0.1), "Tolerance", description, min=math.radians(1e-4), max=math.radians(45.0),
+                  soft_max=math.radians(5.0), step=1, precision=3, subtype='ANGLE')
+
+
 @dataclass
 class FitSettings:
     """What to do. Defaults are the panel's; ``check()`` raises FitError naming a bad value."""
@@ -93,6 +104,8 @@ class FitSettings:
     include_location: bool = option(False, "Location Too",
                                     "Fit and bake the location channels as well, with the same spline on R³")
     key_style: str = option("SPLINE", "Keys", "", choices=KEY_STYLE_ITEMS)
+    tolerance: float = tolerance_option("Sparse keys only: the largest angle between the rotation played from the "
+                                        "keys and the spline, at every frame and at 4 sub-frames per frame")
     tangents: str = option("CLAMPED", "Tangents", "", choices=TANGENT_ITEMS)
     cyclic: str = option("AUTO", "Cyclic", "", choices=CYCLIC_ITEMS)
     only_selected_keys: bool = option(False, "Only Selected Keys",
@@ -115,10 +128,20 @@ class FitSettings:
             math.isfinite(self.cutoff_period) and self.cutoff_period > 0.0
         ):
             raise FitError(f"the cutoff period must be a positive number of frames, got {self.cutoff_period!r}")
+        if self.key_style == "SPARSE" and _is_number(self.tolerance) and not (
+            math.isfinite(self.tolerance) and self.tolerance > 0.0
+        ):
+            raise FitError(f"the tolerance must be a positive angle, got {self.tolerance!r}")
         try:
             options.check(self)
         except ValueError as exc:
             raise FitError(str(exc)) from None
+        if self.key_style == "SPARSE" and self.include_location:
+            raise FitError("Sparse keys are fitted within an angle: they cannot include the location (turn Location "
+                           "Too off, or bake with Spline Handles and simplify with Simplify Rotations)")
+        if self.key_style == "SPARSE" and self.source == "VISUAL":
+            raise FitError("Sparse keys need the rotation keys as the source: a visual source is sampled on the "
+                           "bake frames only (bake it with Spline Handles, then use Simplify Rotations)")
 
 
 def _is_number(value):

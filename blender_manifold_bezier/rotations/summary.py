@@ -51,6 +51,7 @@ class TrackPlan:
     between_budget: int = None  # how many points between the baked keys are checked (fitting.between_times)
     unit_keys: np.ndarray = None  # (n, 4) the keys as unit quaternions, filled by compute (rotations)
     written: list = None  # per channel what write recorded of what is played (write.ChannelWrite.written)
+    sparse: object = None  # sparse.SparseKeys (key style Sparse), filled by compute and measured after writing
     _between: tuple = None
 
     @property
@@ -187,8 +188,12 @@ class FitSummary:
             head = _("Interpolated {count} rotations: wrote {keys} keys on {channels} channels, every {step} frames") \
                 if count != 1 else _("Interpolated 1 rotation: wrote {keys} keys on {channels} channels, every {step} "
                                      "frames")
+        if s.key_style == "SPARSE":  # no step: the keys go where the tolerance needs them
+            head = head.replace(", every {step} frames", _(" (Sparse, tolerance {tolerance}°)"))
         lines = [head.format(cutoff=f"{s.cutoff_period:g}", count=count, keys=self.keys_written,
-                             channels=self.channels_written, step=f"{s.step:g}")]
+                             channels=self.channels_written, step=f"{s.step:g}",
+                             tolerance=f"{np.degrees(s.tolerance):.4g}")]
+        lines.extend(self._sparse_lines(_))
         deviation, label = self.max_deviation
         line = _("Max deviation from the keys: {degrees}° as played").format(degrees=f"{np.degrees(deviation):.4g}")
         if label and count > 1:
@@ -220,6 +225,27 @@ class FitSummary:
                      for label, reason in self.skipped)
         return lines
 
+    def _sparse_lines(self, _):
+        """Sparse keys: the keys on the written rotation channels before and after, and the angle between what
+        they play and the spline at every check time, max and RMS."""
+        measured = [plan for plan in self.plans if plan.rotation.sparse is not None]
+        if not measured:
+            return []
+        sparse = [plan.rotation.sparse for plan in measured]
+        worst = max(measured, key=lambda plan: plan.rotation.sparse.max_error)
+        squares = sum(k.rms_error ** 2 * len(k.samples) for k in sparse) / sum(len(k.samples) for k in sparse)
+        line = _("Sparse keys: {before} → {after} on the rotation channels; from the spline as played: max {max}°, "
+                 "RMS {rms}°").format(before=sum(k.keys_before for k in sparse),
+                                      after=sum(k.keys_after for k in sparse),
+                                      max=f"{np.degrees(worst.rotation.sparse.max_error):.4g}",
+                                      rms=f"{np.degrees(np.sqrt(squares)):.4g}")
+        if len(measured) > 1:
+            line += " ({label})".format(label=worst.label)
+        failed = sum(k.keys.failed_segments for k in sparse)
+        if failed:  # not even half-frame keys keep the tolerance there
+            line += _("; {count} segments could not keep the tolerance").format(count=failed)
+        return [line]
+
     def rows(self):
         """A table of the fitted owners, as strings: a header row, then one row per owner (owner, rotation mode,
         keys baked per channel, max deviation from the keys and between them in degrees, mean square angular
@@ -228,7 +254,7 @@ class FitSummary:
         for plan in self.plans:
             result = plan.rotation.result
             rows.append((
-                plan.label, plan.rotation_mode, str(len(plan.rotation.frames)),
+                plan.label, plan.rotation_mode, str(_baked_keys(plan.rotation)),
                 f"{np.degrees(_measured(result.played_deviation, result.max_deviation)):.4g}",
                 f"{np.degrees(result.between_deviation):.4g}", f"{plan.accel_before:.3e}", f"{plan.accel_after:.3e}",
             ))
@@ -237,6 +263,11 @@ class FitSummary:
     def table(self):
         """`rows` as lines of left-aligned columns."""
         return format_table(self.rows())
+
+
+def _baked_keys(track):
+    """Keys written per channel: the bake frames, or the Sparse key frames."""
+    return len(track.frames) if track.sparse is None else len(track.sparse.keys.key_frames)
 
 
 def _measured(played, fallback):

@@ -100,6 +100,13 @@ def _writes(owner_plan):
         result = track.result
         track.written = [None] * result.values.shape[1]
         check_times = track.between()[0] if track.between_budget is not None else ()
+        if track.sparse is not None:  # Sparse keys: each channel gets its own keys' frames, values and handles
+            for keys in track.sparse.keys.channels:
+                out.append((track, keys.frames, ChannelWrite(
+                    track.data_path, keys.index, keys.values, group=owner_plan.group_name,
+                    existing_frames=track.existing_frames[keys.index], handles=(keys.left, keys.right, keys.aligned),
+                    cycles=track.periodic and keys.index in track.cycles_to_add)))
+            continue
         for index in track.written_channels:
             kept = tuple(None if handles is None else handles[index] for handles in track.kept_handles)
             out.append((
@@ -123,7 +130,7 @@ class ChannelWrite:
     handles along the spline; ``existing_frames``: the frames of the F-curve's current keys, if known."""
 
     def __init__(self, data_path, index, values, slopes=None, group="", existing_frames=None, kept_handles=(None, None),
-                 cycles=False, check_times=()):
+                 cycles=False, check_times=(), handles=None):
         self.data_path = data_path
         self.index = index
         self.values = np.asarray(values, dtype=float)
@@ -137,6 +144,8 @@ class ChannelWrite:
         self.cycles = cycles
         #: times between the baked keys where Blender evaluates the written curve for the report (Auto Clamped).
         self.check_times = np.asarray(check_times, dtype=float)
+        #: (left (k, 2), right (k, 2), aligned (k,)) the handles of Sparse keys, written as they are.
+        self.handles = handles
         #: what the baked keys play, after `write_channel` (see `_written`).
         self.written = None
 
@@ -163,7 +172,7 @@ def write_channel(fcurves, groups, frames, write, *, style="SPLINE", keep_outsid
         fcurve.modifiers.new('CYCLES')
     layout = _key_attribute_layout()
     kept = _keys_outside(fcurve, frames, write.existing_frames, layout) if keep_outside else None
-    new = _baked_attributes(frames, write.values, write.slopes, style, write.kept_handles)
+    new = _baked_attributes(frames, write.values, write.slopes, style, write.kept_handles, write.handles)
     points = fcurve.keyframe_points
     points.clear()
     if kept is None:
@@ -230,7 +239,7 @@ def _keys_outside(fcurve, frames, old_frames, layout):
             {name: array[after] for name, array in attributes.items()})
 
 
-def _baked_attributes(frames, values, slopes, style, kept_handles=(None, None)):
+def _baked_attributes(frames, values, slopes, style, kept_handles=(None, None), handles=None):
     """{attribute: array} of the baked keys, for the attributes that differ from a fresh key's in ``style``;
     ``kept_handles``: (x, y) of the outer handle of the first / last key to keep (a join with untouched keys: that
     key's handles are then aligned, the inner one along the spline)."""
@@ -253,6 +262,13 @@ def _baked_attributes(frames, values, slopes, style, kept_handles=(None, None)):
         aligned = _enum_value("handle_left_type", 'ALIGNED')
         new["handle_left_type"] = np.full(count, aligned, dtype=np.int32)
         new["handle_right_type"] = np.full(count, aligned, dtype=np.int32)
+    elif style == "SPARSE":  # the handles `sparse` chose: Aligned where both share one slope, else Free
+        left, right, aligned = handles
+        new["handle_left"] = np.asarray(left, dtype=np.float32)
+        new["handle_right"] = np.asarray(right, dtype=np.float32)
+        kinds = np.where(aligned, _enum_value("handle_left_type", 'ALIGNED'),
+                         _enum_value("handle_left_type", 'FREE')).astype(np.int32)
+        new["handle_left_type"], new["handle_right_type"] = kinds, kinds.copy()
     if any(handle is not None for handle in kept_handles):
         _keep_outer_handles(new, frames, values, slopes, style, kept_handles)
     return new

@@ -18,10 +18,13 @@ from clamped_oracle import one_d_clamped
 from rotation_scenes import (
     EULER_ORDERS,
     PROPERTY,
+    Recorder,
+    angle,
     enter_pose_mode,
     fcurves_of,
     key_rotation,
     key_snapshot,
+    keyed,
     keys_of,
     new_armature,
     new_object,
@@ -31,6 +34,7 @@ from rotation_scenes import (
     run_fit,
     select_objects,
     smooth_rotations,
+    velocity_jump,
 )
 
 sys.path.insert(0, str(ROOT))
@@ -47,13 +51,6 @@ def ext(factory_reset):
     return factory_reset
 
 
-def angle(q1, q2):
-    q1 = np.asarray(q1, float) / np.linalg.norm(q1, axis=-1, keepdims=True)
-    q2 = np.asarray(q2, float) / np.linalg.norm(q2, axis=-1, keepdims=True)
-    q2 = np.where((np.sum(q1 * q2, axis=-1) < 0.0)[..., None], -q2, q2)
-    return 4.0 * np.arctan2(np.linalg.norm(q1 - q2, axis=-1), np.linalg.norm(q1 + q2, axis=-1))
-
-
 def report(ext):
     return ext.reports.get("manifold_bezier.fit_rotations")
 
@@ -63,23 +60,6 @@ def euler_about_x(frames, angles, mode="XYZ", name="Thing"):
     for frame, value in zip(frames, angles):
         obj.rotation_euler = (value, 0.0, 0.0)
         obj.keyframe_insert("rotation_euler", frame=frame)
-    return obj
-
-
-def keyed(name, mode, frames, quats):
-    """An object keyed at ``frames`` with the rotations ``quats``; Euler keys in a continuous winding (each the
-    triple nearest the previous one, as rotating an object in Blender keys them)."""
-    obj = new_object(name, mode)
-    previous = None
-    for frame, q in zip(frames, quats):
-        if mode in EULER_ORDERS:
-            euler = mathutils.Quaternion(q).to_euler(mode, previous) if previous is not None else \
-                mathutils.Quaternion(q).to_euler(mode)
-            obj.rotation_euler = euler
-            previous = obj.rotation_euler.copy()
-            obj.keyframe_insert("rotation_euler", frame=frame)
-        else:
-            key_rotation(obj, frame, mode, q)
     return obj
 
 
@@ -237,14 +217,6 @@ def _looping_object(mode="XYZ", modifier_on=(0,)):
     return obj, frames, quats
 
 
-def _velocity_jump(obj, mode, frame, h=0.02):
-    """The jump of the played angular velocity (rad/frame) across ``frame``."""
-    _v, q = played(obj, PROPERTY[mode], mode, [frame - 2 * h, frame - h, frame, frame + h, frame + 2 * h])
-    before = _SO3.log(q[1], q[2]) / h
-    after = _SO3.log(q[2], q[3]) / h
-    return float(np.linalg.norm(after - before))
-
-
 def test_a_cycles_modifier_makes_a_seamless_loop(ext):
     obj, frames, quats = _looping_object()
     select_objects(obj)
@@ -257,8 +229,8 @@ def test_a_cycles_modifier_makes_a_seamless_loop(ext):
         assert baked[0] == frames[0] and baked[-1] == frames[-1]
     # C¹ at the seam: the velocity does not jump there more than across an interior key (issue: 13.5°/frame
     # against 2.5 at the interior keys).
-    seam = _velocity_jump(obj, "XYZ", frames[-1])
-    interior = max(_velocity_jump(obj, "XYZ", f) for f in frames[1:-1])
+    seam = velocity_jump(obj, "XYZ", frames[-1])
+    interior = max(velocity_jump(obj, "XYZ", f) for f in frames[1:-1])
     assert seam < 0.01 and seam <= 2.0 * interior
     # The loop plays on past the last key as it started.
     _v, later = played(obj, "rotation_euler", "XYZ", [frames[-1] + 3.0])
@@ -280,7 +252,7 @@ def test_cyclic_never_and_always(ext):
     select_objects(obj)
     assert run_fit(cyclic='NEVER') == {'FINISHED'}
     assert not any(line.startswith("Fitted as closed loops") for line in report(ext))
-    assert _velocity_jump(obj, "XYZ", frames[-1]) > 0.03  # open: the Cycles modifier shows the seam
+    assert velocity_jump(obj, "XYZ", frames[-1]) > 0.03  # open: the Cycles modifier shows the seam
     plain, frames, _quats = _looping_object(modifier_on=())
     plain.name = "Plain"
     select_objects(plain)
@@ -580,22 +552,6 @@ def test_menus_once_per_editor_and_mode(ext):
     assert not _has_entry("VIEW3D_MT_pose", entry)
 
 
-class _Recorder:
-    """A stand-in for a UILayout that records what is drawn."""
-
-    def __init__(self, log):
-        self.log = log
-
-    def __getattr__(self, name):
-        if name in ("row", "column", "box", "split", "grid_flow"):
-            return lambda *a, **k: _Recorder(self.log)
-        return lambda *a, **k: self.log.append((name, a, k))
-
-    def __setattr__(self, name, value):
-        if name == "log":
-            object.__setattr__(self, name, value)
-
-
 def test_labels_equal_the_button_text_and_are_translated_before_formatting(ext, monkeypatch):
     """The panel's button shows the operator's own label (the menus', the search's and the undo history's);
     the seconds label is a translated template, formatted after."""
@@ -603,7 +559,7 @@ def test_labels_equal_the_button_text_and_are_translated_before_formatting(ext, 
     settings = getattr(bpy.context.scene, ext.rotations.props.SCENE_PROPERTY)
     settings.mode = 'SMOOTH'
     calls = []
-    panel = type("Fake", (), {"layout": _Recorder(calls)})()
+    panel = type("Fake", (), {"layout": Recorder(calls)})()
     ui.MANIFOLD_BEZIER_PT_fit_rotations_view3d.draw(panel, bpy.context)
     buttons = [(a, k) for name, a, k in calls if name == "operator"]
     assert buttons == [(("manifold_bezier.fit_rotations",), {"icon": 'FCURVE'})]

@@ -4,6 +4,7 @@ Expected results are computed independently: key values through mathutils, the s
 (imported from the source tree, not the installed copy), baked keys read back through bpy_extras/action.fcurves.
 """
 
+import dataclasses
 import importlib
 import math
 import sys
@@ -716,13 +717,15 @@ def test_operator_panel_and_settings_have_the_same_options(ext):
                 assert tuple((i.identifier, i.name, i.description) for i in prop.enum_items) == o.choices
                 continue
             assert prop.type == {bool: 'BOOLEAN', float: 'FLOAT'}[spec.type]
-            assert prop.default == spec.default
+            assert prop.default == pytest.approx(spec.default, rel=1e-6)  # Blender stores floats in float32
             for rna_name, value in (("hard_min", o.min), ("hard_max", o.max), ("soft_min", o.soft_min),
                                     ("soft_max", o.soft_max), ("step", o.step), ("precision", o.precision)):
                 if value is not None:
                     assert getattr(prop, rna_name) == pytest.approx(value, rel=1e-6), (spec.name, rna_name)
     settings = getattr(bpy.context.scene, ext.rotations.props.SCENE_PROPERTY)
-    assert ext.rotations.settings.FitSettings() == options.from_source(ext.rotations.settings.FitSettings, settings)
+    panel = options.from_source(ext.rotations.settings.FitSettings, settings)
+    assert dataclasses.asdict(panel) == pytest.approx(dataclasses.asdict(ext.rotations.settings.FitSettings()),
+                                                      rel=1e-6)  # the tolerance, in radians, is float32 there
 
 
 def test_fcurve_modifiers_are_mentioned(ext):

@@ -183,5 +183,5 @@ def test_help_lists_the_commands():
     assert proc.returncode == 0 and "--smooth PERIOD" in proc.stdout and "(PERIOD/2π)⁴/h" in proc.stdout
     for flag in ("--mode {INTERPOLATE,SMOOTH}", "--cutoff-period", "--target {REPLACE,NEW_ACTION}", "--step",
                  "--frame-range {KEYED,SCENE,CUSTOM}", "--frame-start", "--frame-end", "--include-location",
-                 "--key-style {SPLINE,AUTO_CLAMPED,LINEAR}", "--tangents {CLAMPED,NATURAL}", "--range START END"):
+                 "--key-style {SPLINE,AUTO_CLAMPED,LINEAR,SPARSE}", "--tangents {CLAMPED,NATURAL}", "--range START END"):
         assert flag in proc.stdout, flag

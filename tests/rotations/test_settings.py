@@ -13,18 +13,19 @@ pytestmark = pytest.mark.numpy_only  # no bpy needed
 
 def test_the_options_and_their_defaults():
     assert NAMES == ("mode", "cutoff_period", "target", "step", "frame_range", "frame_start", "frame_end",
-                     "include_location", "key_style", "tangents", "cyclic", "only_selected_keys", "blend_in",
+                     "include_location", "key_style", "tolerance", "tangents", "cyclic", "only_selected_keys", "blend_in",
                      "blend_out", "pin_key_type", "source")
     assert FitSettings() == FitSettings(mode="INTERPOLATE", target="REPLACE", cutoff_period=8.0, step=1.0,
                                         frame_range="KEYED", frame_start=1.0, frame_end=250.0,
-                                        include_location=False, key_style="SPLINE", tangents="CLAMPED",
+                                        include_location=False, key_style="SPLINE", tolerance=math.radians(0.1),
+                                        tangents="CLAMPED",
                                         cyclic="AUTO", only_selected_keys=False, blend_in=0.0, blend_out=0.0,
                                         pin_key_type="NONE", source="KEYS")
     specs = {spec.name: spec for spec in options.specs(FitSettings)}
     assert specs["mode"].option.identifiers == ("INTERPOLATE", "SMOOTH")
     assert specs["target"].option.identifiers == ("REPLACE", "NEW_ACTION")
     assert specs["frame_range"].option.identifiers == ("KEYED", "SCENE", "CUSTOM")
-    assert specs["key_style"].option.identifiers == ("SPLINE", "AUTO_CLAMPED", "LINEAR")
+    assert specs["key_style"].option.identifiers == ("SPLINE", "AUTO_CLAMPED", "LINEAR", "SPARSE")
     assert specs["tangents"].option.identifiers == ("CLAMPED", "NATURAL")
     assert specs["cyclic"].option.identifiers == ("AUTO", "ALWAYS", "NEVER")
     assert specs["pin_key_type"].option.identifiers == ("NONE", "KEYFRAME", "BREAKDOWN", "MOVING_HOLD", "EXTREME",
@@ -38,7 +39,8 @@ def test_the_options_and_their_defaults():
     step = specs["step"].option
     assert (step.label, step.min, step.soft_max, step.step, step.precision) == ("Step", 0.02, 10.0, 10, 2)
     assert [specs[name].option.label for name in NAMES] == [
-        "Mode", "Cutoff Period", "Result", "Step", "Range", "Start", "End", "Location Too", "Keys", "Tangents",
+        "Mode", "Cutoff Period", "Result", "Step", "Range", "Start", "End", "Location Too", "Keys", "Tolerance",
+        "Tangents",
         "Cyclic", "Only Selected Keys", "Blend In", "Blend Out", "Pin Keys", "Source"]
 
 
@@ -47,7 +49,11 @@ def test_the_options_and_their_defaults():
     ({"step": math.nan}, "the step must be a positive number of frames"),
     ({"mode": "SMOOTH", "cutoff_period": -3.0}, "the cutoff period must be a positive number of frames, got -3.0"),
     ({"mode": "SMOOTHER"}, "mode must be one of INTERPOLATE, SMOOTH, got 'SMOOTHER'"),
-    ({"key_style": "BEZIER"}, "key_style must be one of SPLINE, AUTO_CLAMPED, LINEAR"),
+    ({"key_style": "BEZIER"}, "key_style must be one of SPLINE, AUTO_CLAMPED, LINEAR, SPARSE"),
+    ({"key_style": "SPARSE", "tolerance": 0.0}, "the tolerance must be a positive angle, got 0.0"),
+    ({"key_style": "SPARSE", "tolerance": 1.0}, "tolerance must be at most 0.785398"),
+    ({"key_style": "SPARSE", "include_location": True}, "Sparse keys are fitted within an angle"),
+    ({"key_style": "SPARSE", "source": "VISUAL"}, "Sparse keys need the rotation keys as the source"),
     ({"tangents": "AUTO"}, "tangents must be one of CLAMPED, NATURAL"),
     ({"blend_in": -1.0}, "blend_in must be at least 0"),
     ({"step": 0.01}, "step must be at least 0.02"),

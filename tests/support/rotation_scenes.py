@@ -74,10 +74,36 @@ def quaternion_of(mode, values):
     return np.array(mathutils.Euler(values, mode).to_quaternion())
 
 
+def angle(q1, q2):
+    """Rotation angles (radians) between quaternion arrays, normalized first (sign-insensitive; the atan2 form,
+    accurate near zero)."""
+    q1 = np.asarray(q1, float) / np.linalg.norm(q1, axis=-1, keepdims=True)
+    q2 = np.asarray(q2, float) / np.linalg.norm(q2, axis=-1, keepdims=True)
+    q2 = np.where((np.sum(q1 * q2, axis=-1) < 0.0)[..., None], -q2, q2)
+    return 4.0 * np.arctan2(np.linalg.norm(q1 - q2, axis=-1), np.linalg.norm(q1 + q2, axis=-1))
+
+
 def key_rotation(struct, frame, mode, quat):
     """Key ``struct``'s rotation at ``frame`` (keyframe_insert, as a user would)."""
     setattr(struct, PROPERTY[mode], values_of(struct, mode, quat))
     struct.keyframe_insert(PROPERTY[mode], frame=frame, group=getattr(struct, "name", ""))
+
+
+def keyed(name, mode, frames, quats):
+    """An object keyed at ``frames`` with the rotations ``quats``; Euler keys in a continuous winding (each the
+    triple nearest the previous one, as rotating an object in Blender keys them)."""
+    obj = new_object(name, mode)
+    previous = None
+    for frame, q in zip(frames, quats):
+        if mode in EULER_ORDERS:
+            euler = mathutils.Quaternion(q).to_euler(mode, previous) if previous is not None else \
+                mathutils.Quaternion(q).to_euler(mode)
+            obj.rotation_euler = euler
+            previous = obj.rotation_euler.copy()
+            obj.keyframe_insert("rotation_euler", frame=frame)
+        else:
+            key_rotation(obj, frame, mode, q)
+    return obj
 
 
 def new_object(name="Thing", mode="XYZ"):
@@ -165,6 +191,38 @@ def played(id_data, data_path, mode, frames):
     values = np.array([[curves[i].evaluate(float(f)) if curves[i] is not None else current[i] for i in range(count)]
                        for f in frames])
     return values, np.array([quaternion_of(mode, row) for row in values])
+
+
+def _body_rotation_vector(a, b):
+    """log(a⁻¹ b) (3,) of unit quaternions a, b (w, x, y, z): the rotation from a to b in a's frame."""
+    w1, v1 = a[0], a[1:]
+    w2, v2 = b[0], b[1:]
+    w = w1 * w2 + v1 @ v2
+    v = w1 * v2 - w2 * v1 - np.cross(v1, v2)
+    if w < 0.0:
+        w, v = -w, -v
+    return 2.0 * np.arctan2(np.linalg.norm(v), w) * v / max(np.linalg.norm(v), 1e-300)
+
+
+def velocity_jump(obj, mode, frame, h=0.02):
+    """The jump (rad/frame) of the angular velocity that Blender plays across ``frame`` (one-sided differences)."""
+    _v, q = played(obj, PROPERTY[mode], mode, [frame - 2 * h, frame - h, frame, frame + h, frame + 2 * h])
+    return float(np.linalg.norm(_body_rotation_vector(q[2], q[3]) / h - _body_rotation_vector(q[1], q[2]) / h))
+
+
+class Recorder:
+    """A stand-in for a UILayout that records what is drawn: (name, args, keywords) per call."""
+
+    def __init__(self, log):
+        object.__setattr__(self, "log", log)
+
+    def __getattr__(self, name):
+        if name in ("row", "column", "box", "split", "grid_flow"):
+            return lambda *a, **k: Recorder(self.log)
+        return lambda *a, **k: self.log.append((name, a, k))
+
+    def __setattr__(self, name, value):
+        pass  # layout settings (use_property_split, scale_y, ...) are not recorded
 
 
 def report_degrees(lines):

@@ -4,20 +4,11 @@ The operator's properties, the panel's settings, the script API's keywords and t
 generated from these fields by :mod:`...options`. Importing this module does not import bpy.
 """
 
-import math
 from dataclasses import dataclass
 
 from ... import options
 from ...options import option
-from ..settings import TARGET_ITEMS, FitError
-
-
-def tolerance_option(description=("Largest angle between the rotation played from the new keys and the one played "
-                                   "now, at every frame and at 4 sub-frames per frame")):
-    """The angular tolerance as a dataclass field: an angle (radians in Python, degrees in the UI), 0.1° by default.
-    Simplify Rotations declares it with this, and so can Fit Rotations' Sparse key style."""
-    return option(math.radians(0.1), "Tolerance", description, min=math.radians(1e-4), max=math.radians(45.0),
-                  soft_max=math.radians(5.0), step=1, precision=3, subtype='ANGLE')
+from ..settings import TARGET_ITEMS, FitError, tolerance_option
 
 
 @dataclass
