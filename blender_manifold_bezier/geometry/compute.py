@@ -1,7 +1,8 @@
 """The numpy step of the geometry tasks (no bpy): the splines and surfaces through what was read, sampled into the
 arrays Blender geometry is written from.
 
-- `sphere_curve`: points on the unit sphere → a C¹ spline on S² → POLY samples, or Bézier pieces;
+- `sphere_curve`: points on the unit sphere → a C¹ spline on S² (natural or optimal) → POLY samples, or Bézier
+  pieces;
 - `surface_mesh`: a grid of points (projected onto a sphere, or in R³) → a C¹ Bézier surface → a quad mesh;
 - `orientation_samples`: a grid of rotations and locations → C¹ surfaces on SO(3) and R³ → dense samples.
 
@@ -27,6 +28,7 @@ import numpy as np
 
 from ..core import SO3, Euclidean, ManifoldError, Sphere, fit, interpolate, interpolate_surface
 from .read import GeometryError
+from .spline_method import mean_square_acceleration
 
 #: Parameters inside each Bézier piece where its deviation from the spline is measured.
 _PROBES = np.linspace(0.0, 1.0, 9)[1:-1]
@@ -305,31 +307,47 @@ class Curve:
     pieces: int = 0  # Bézier pieces
     spline_error: float = 0.0  # max distance of the Bézier pieces from the spline
     sphere_error: float = 0.0  # max distance of the curve from the sphere
+    method: str = "natural"  # the core's method of the spline: "natural" or "optimal"
+    #: mean square accelerations on the unit sphere (spline_method) of the natural spline and of the optimal one
+    #: (None: not computed; both None with an evaluation other than De Casteljau)
+    natural_acceleration: float = None
+    optimal_acceleration: float = None
 
 
-def sphere_curve(unit, times, *, closed, smoothing, evaluation, curve_type, resolution, tolerance):
+def sphere_curve(unit, times, *, closed, smoothing, evaluation, curve_type, resolution, tolerance,
+                 method="natural"):
     """The C¹ spline on S² through unit points (n, 3) at times (n,) (None: 0, 1, 2, ...), interpolating (smoothing
     0) or smoothing, periodic if closed, as POLY samples (`resolution` per segment) or as Bézier pieces within
-    `tolerance` of it. evaluation: 'CASTELJAU', 'KARCHER' or 'BLENDED'."""
+    `tolerance` of it. evaluation: 'CASTELJAU', 'KARCHER' or 'BLENDED'; method: the core's "natural" or "optimal"
+    (De Casteljau only), whose mean square acceleration is measured together with the natural spline's."""
     if closed:  # a periodic spline: C¹ at the seam too; its times close the loop
         times = closed_times(times if times is not None else np.arange(len(unit), dtype=float))
     kw = dict(times=times, periodic=closed, evaluation=evaluation.lower())
-    if smoothing > 0:
-        spline = _core("the spline", lambda: fit(Sphere(), unit, lam=smoothing, **kw))
-    else:
-        spline = _core("the spline", lambda: interpolate(Sphere(), unit, **kw))
+
+    def construct(how):
+        if smoothing > 0:
+            return _core("the spline", lambda: fit(Sphere(), unit, lam=smoothing, method=how, **kw))
+        return _core("the spline", lambda: interpolate(Sphere(), unit, method=how, **kw))
+
+    natural = spline = construct("natural")
+    measured = {}
+    if evaluation == 'CASTELJAU':
+        measured["natural_acceleration"] = mean_square_acceleration(natural)
+        if method == "optimal":
+            spline = construct("optimal")
+            measured["optimal_acceleration"] = mean_square_acceleration(spline)
+    kw = dict(spline=spline, method=method, **measured)
     if curve_type == 'POLY':
         points, _ = poly_samples(spline, resolution)
-        return Curve(spline=spline, points=points[:-1] if closed else points,
-                     sphere_error=float(_off_sphere(points).max()))
+        return Curve(points=points[:-1] if closed else points, sphere_error=float(_off_sphere(points).max()), **kw)
     b = bezier_pieces(spline, tolerance)
     deviation = bezier_deviation(b.points, b.handle_left, b.handle_right, _off_sphere)
     points, left, right = b.points, b.handle_left, b.handle_right
     if closed:  # the last point is the first one again: give the first its left handle and drop the last
         left = np.concatenate((left[-1:], left[1:-1]))
         points, right = points[:-1], right[:-1]
-    return Curve(spline=spline, points=points, handle_left=left, handle_right=right, pieces=int(b.pieces.sum()),
-                 spline_error=b.error, sphere_error=deviation)
+    return Curve(points=points, handle_left=left, handle_right=right, pieces=int(b.pieces.sum()),
+                 spline_error=b.error, sphere_error=deviation, **kw)
 
 
 @dataclass

@@ -14,7 +14,7 @@ import numpy as np
 from . import compute as gc
 from . import links
 from . import read as gr
-from . import settings
+from . import settings, spline_method
 from . import write as gw
 from .compute import fmt, vec
 from .read import GeometryError
@@ -38,6 +38,7 @@ def plan(options, inputs):
     """The Plan, or None when what was read has the fingerprint `inputs.digest` (a live update in sync)."""
     o = options
     settings.validate(o)
+    spline_method.check(o.spline, o.evaluation)
     sphere_obj, sphere = gr.sphere_input(inputs.input(o, "sphere"), inputs.active, inputs.depsgraph,
                                          o.sphere_tolerance, o.use_modifiers)
     points = gr.curve_points(inputs.input(o, "source"), inputs.selected, sphere_obj, source_type=o.source_type,
@@ -56,8 +57,10 @@ def plan(options, inputs):
     radius = gc.check_offset(sphere.radius, o.offset, "curve")
     unit, distances = gc.project_to_sphere(points.points, sphere.centre, sphere.radius)
     gc.check_separation(unit, points.labels, closed=o.closed, radius=sphere.radius, smoothing=o.smoothing)
+    choice = dict(evaluation=o.evaluation, closed=o.closed, smoothing=o.smoothing, points=n)
+    method = spline_method.method(o.spline, **choice)
     curve = gc.sphere_curve(unit, times, closed=o.closed, smoothing=o.smoothing, evaluation=o.evaluation,
-                            curve_type=o.curve_type, resolution=o.resolution, tolerance=o.tolerance)
+                            curve_type=o.curve_type, resolution=o.resolution, tolerance=o.tolerance, method=method)
     r = sphere.radius
     if o.curve_type == 'POLY':
         shape = f"POLY, {len(curve.points)} points"
@@ -71,9 +74,16 @@ def plan(options, inputs):
         f"(mean {fmt(distances.mean())})",
         shape + (", closed" if o.closed else "") + (f", {fmt(o.offset)} above it (radius {fmt(radius)})"
                                                     if o.offset else ""),
+        spline_method.report(o.spline, method, natural=_scaled(curve.natural_acceleration, radius),
+                             optimal=_scaled(curve.optimal_acceleration, radius), **choice),
     ]
     return Plan(options=o, sphere_object=sphere_obj, sphere=sphere, points=points, distances=distances, curve=curve,
                 radius=radius, name=f"{sphere_obj.name} Curve", digest=digest, lines=lines)
+
+
+def _scaled(acceleration, radius):
+    """A mean square acceleration on the unit sphere as on the curve written at `radius`."""
+    return None if acceleration is None else radius ** 2 * acceleration
 
 
 def apply(plan, inputs):

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from .. import options
 from ..options import option
 from .read import GeometryError
+from .spline_method import AUTO_MAX_POINTS
 
 
 # --- search callbacks of the name options (called by Blender only) ---------------------------------------------------
@@ -141,6 +142,14 @@ class CurveOptions:
         ('CASTELJAU', "De Casteljau", "Geodesic De Casteljau"),
         ('KARCHER', "Karcher Mean", "Bernstein-weighted geodesic average"),
         ('BLENDED', "Blended", "Blend of the tangent-space cubics at the segment ends"),
+    ))
+    spline: str = option('AUTO', "Spline", "", choices=(
+        ('AUTO', "Auto", f"Optimal where it is fast: an open curve through at most {AUTO_MAX_POINTS} points, with "
+         "Smoothing 0 and De Casteljau evaluation; Natural otherwise"),
+        ('NATURAL', "Natural", "The natural spline: fast at any size, within a fraction of a percent of the least "
+         "acceleration on dense or gentle points"),
+        ('OPTIMAL', "Optimal", "The exact least mean square acceleration (De Casteljau evaluation only); iterative, "
+         "much slower on many points"),
     ))
     sphere_tolerance: float = _sphere_tolerance()
     live: bool = _live()

@@ -18,7 +18,7 @@ import numpy as np
 from ..core import quaternion
 from . import fitting
 from . import modes as rotation_modes
-from . import sparse
+from . import sparse, spline_choice
 from .settings import FitError
 
 #: rotation tracks fitted per vectorized call (the progress counter moves once per call).
@@ -36,6 +36,7 @@ def compute(summary, progress=None):
     Rotation tracks keyed on the same frames and baked on the same frames, with no rule of their own (a whole
     armature of motion capture) are fitted together, in one vectorized call per TRACKS_PER_CALL tracks."""
     settings = summary.settings
+    spline_choice.choose(summary)  # each owner's spline, natural or optimal
     total = len(summary.plans)
     done = 0
     for members in _groups(summary.plans):
@@ -67,7 +68,8 @@ def _groups(plans):
             keys = track.key_quaternions if track.key_quaternions is not None else \
                 _to_quaternions(track.key_values, owner_plan.rotation_mode, track.key_frames)
         track.unit_keys = keys
-        key = ("own", number) if _special(track) else (track.key_frames.tobytes(), track.frames.tobytes())
+        key = ("own", number) if _special(track) else (track.key_frames.tobytes(), track.frames.tobytes(),
+                                                       owner_plan.spline)
         groups.setdefault(key, []).append((owner_plan, keys))
     return list(groups.values())
 
@@ -82,7 +84,7 @@ def _to_quaternions(values, mode, frames):
     return rotation_modes.to_quaternions(values, mode)
 
 
-def _shape(settings, track):
+def _shape(settings, track, spline="natural"):
     fixed = None
     if any(j is not None for j in track.joins):
         fixed = np.zeros(len(track.key_frames), dtype=bool)
@@ -91,7 +93,7 @@ def _shape(settings, track):
         cutoff_period=settings.cutoff_period if settings.mode == "SMOOTH" else None,
         tangents=settings.tangents, periodic=track.periodic, weights=track.weights, fixed=fixed,
         slopes=settings.key_style == "SPLINE", deviations=False,  # `playback` measures what is played instead
-        between_budget=fitting.between_budget(settings.key_style),
+        between_budget=fitting.between_budget(settings.key_style), method=spline,
     )
 
 
@@ -100,7 +102,7 @@ def _fit_rotations(chunk, settings):
     shape) and measure their angular acceleration before and after."""
     plans = [owner_plan for owner_plan, _keys in chunk]
     first = plans[0].rotation
-    shape = _shape(settings, first)
+    shape = _shape(settings, first, plans[0].spline)
     keys = np.stack([keys for _plan, keys in chunk])
     velocities = None
     if shape.fixed is not None:
@@ -114,6 +116,8 @@ def _fit_rotations(chunk, settings):
         )
     except ValueError as exc:
         raise FitError(_frames_named(str(exc), first.key_frames, keys)) from exc
+    if shape.method == "optimal":
+        spline_choice.compare(plans, keys, shape, first.key_frames, first.frames)
     for owner_plan, result in zip(plans, results):
         track = owner_plan.rotation
         track.result = result

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import SO3, BezierSpline, Euclidean, clamped, quaternion, threads
+from ..core import SO3, BezierSpline, Euclidean, clamped, fit, interpolate, quaternion, threads
 from . import modes as rotation_modes
 
 #: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
@@ -164,6 +164,7 @@ class Shape:
     hold_tolerance: float = HOLD_TOLERANCE
     deviations: bool = True
     between_budget: int = None
+    method: str = "natural"  # "optimal": the core's least-acceleration spline (spline_choice.py), natural tangents
 
 
 @dataclass
@@ -266,6 +267,11 @@ def _construct(manifold, points, times, shape, lam, velocities, tangents=None):
     if shape.periodic:
         points = points[..., :-1, :]
     fixed = None if shape.fixed is None or velocities is None else (shape.fixed, velocities)
+    if shape.method == "optimal":  # spline_choice: natural tangents, no hold, no prescribed velocity
+        if lam > 0.0:
+            return fit(manifold, points, times, lam=lam, weights=_loop(shape), periodic=shape.periodic,
+                       method="optimal")
+        return interpolate(manifold, points, times, periodic=shape.periodic, method="optimal")
     # Holds are kept when interpolating. A smoothing spline smooths them like any data (as Blender's smoothing
     # tools do): sampled motion has equal neighbours at every symmetric extremum, which must not stop it.
     return clamped.key_spline(manifold, points, times, lam=lam, weights=None if lam == 0.0 else _loop(shape),

@@ -145,6 +145,9 @@ def draw_fit_rotation_settings(layout, settings, scene):
                      icon='INFO', translate=False)
         layout.prop(settings, "pin_key_type")
     layout.prop(settings, "tangents")
+    row = layout.row()
+    row.enabled = settings.tangents == "NATURAL"  # the optimal spline is the least-acceleration one: natural tangents
+    row.prop(settings, "spline")
     layout.prop(settings, "cyclic")
     layout.prop(settings, "step")
     layout.prop(settings, "frame_range")

@@ -59,6 +59,18 @@ TANGENT_ITEMS = (
      "extremum and at a hold"),
     ("NATURAL", "Natural", "The smoothest spline (least acceleration); it may overshoot the keys"),
 )
+#: AUTO's limits (spline_choice.py): owners with at most this many keys, and at most this many keys in all.
+AUTO_MAX_KEYS = 20
+AUTO_MAX_TOTAL_KEYS = 60
+SPLINE_ITEMS = (
+    ("AUTO", "Auto",
+     f"Natural tangents: the optimal spline for owners with at most {AUTO_MAX_KEYS} keys ({AUTO_MAX_TOTAL_KEYS} in "
+     "all), not closed and without holds; the natural spline otherwise (motion capture stays natural)"),
+    ("NATURAL", "Natural", "The natural spline: fast at any size, within a fraction of a percent of the least "
+     "acceleration on dense keys"),
+    ("OPTIMAL", "Optimal", "Natural tangents: the exact least mean square angular acceleration through (or near) "
+     "the keys; iterative, much slower on many keys (owners with holds or joined spans stay natural)"),
+)
 CYCLIC_ITEMS = (
     ("AUTO", "Auto", "A closed loop when the rotation F-curves have a Cycles modifier"),
     ("ALWAYS", "Always", "A closed loop: the last key closes it, C¹ at the seam"),
@@ -107,6 +119,7 @@ class FitSettings:
     tolerance: float = tolerance_option("Sparse keys only: the largest angle between the rotation played from the "
                                         "keys and the spline, at every frame and at 4 sub-frames per frame")
     tangents: str = option("CLAMPED", "Tangents", "", choices=TANGENT_ITEMS)
+    spline: str = option("AUTO", "Spline", "", choices=SPLINE_ITEMS)
     cyclic: str = option("AUTO", "Cyclic", "", choices=CYCLIC_ITEMS)
     only_selected_keys: bool = option(False, "Only Selected Keys",
                                       "Replace only the span of the selected keys of each object or bone, joining "
@@ -136,6 +149,9 @@ class FitSettings:
             options.check(self)
         except ValueError as exc:
             raise FitError(str(exc)) from None
+        if self.spline == "OPTIMAL" and self.tangents != "NATURAL":
+            raise FitError("the optimal spline is the one of least acceleration, which may overshoot the keys: set "
+                           "Tangents to Natural (or Spline to Auto or Natural, to keep Clamped tangents)")
         if self.key_style == "SPARSE" and self.include_location:
             raise FitError("Sparse keys are fitted within an angle: they cannot include the location (turn Location "
                            "Too off, or bake with Spline Handles and simplify with Simplify Rotations)")

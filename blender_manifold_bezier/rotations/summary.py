@@ -92,6 +92,8 @@ class OwnerPlan:
     location: TrackPlan = None
     accel_before: float = float("nan")
     accel_after: float = float("nan")
+    spline: str = "natural"  # the spline fitted: "natural" or "optimal" (spline_choice.py)
+    accel_natural: float = float("nan")  # optimal: the natural spline's mean square angular acceleration, to compare
     owner: object = None
     action: object = None
     slot_identifier: object = None
@@ -138,6 +140,7 @@ class FitSummary:
     looped: list = field(default_factory=list)  # labels of the owners fitted as closed loops
     channels_written: int = 0
     keys_written: int = 0
+    spline_reason: str = ""  # why owners were fitted with the natural spline (spline_choice.choose)
 
     @property
     def max_deviation(self):
@@ -210,7 +213,7 @@ class FitSummary:
         lines.append(line)
         before, after = self.mean_accelerations()
         lines.append(_("Mean square angular acceleration: {before} → {after} (rad/frame²)²").format(
-            before=f"{before:.3e}", after=f"{after:.3e}"))
+            before=f"{before:.3e}", after=f"{after:.3e}") + self._spline_text(_))
         if self.looped:
             lines.append(_("Fitted as closed loops (C¹ at the seam, one period baked): {owners}").format(
                 owners=", ".join(self.looped)))
@@ -224,6 +227,26 @@ class FitSummary:
         lines.extend(_("Skipped {owner}: {reason}").format(owner=label, reason=translated(reason, translate))
                      for label, reason in self.skipped)
         return lines
+
+    def _spline_text(self, _):
+        """Which spline was fitted: for the owners fitted with the optimal one, their mean square angular
+        acceleration with the natural spline and with it; for the others, why they stayed natural."""
+        optimal = [plan for plan in self.plans if plan.spline == "optimal" and np.isfinite(plan.accel_natural)
+                   and np.isfinite(plan.accel_after)]
+        natural = len(self.plans) - len(optimal)
+        if not optimal:
+            return _("; natural spline ({why})").format(why=_(self.spline_reason)) if self.spline_reason else ""
+        before = float(np.mean([plan.accel_natural for plan in optimal]))
+        after = float(np.mean([plan.accel_after for plan in optimal]))
+        change = 100.0 * (1.0 - after / before) if before > 0.0 else 0.0
+        text = _("; optimal spline ({owners}): natural {natural} → optimal {optimal} ({change} % "
+                 "{direction})").format(owners=len(optimal) if len(self.plans) > 1 else optimal[0].label,
+                                        natural=f"{before:.4g}", optimal=f"{after:.4g}",
+                                        change=f"{abs(change):.2g}",
+                                        direction=_("lower") if change >= 0.0 else _("higher"))
+        if natural:
+            text += _("; natural for {count} ({why})").format(count=natural, why=_(self.spline_reason))
+        return text
 
     def _sparse_lines(self, _):
         """Sparse keys: the keys on the written rotation channels before and after, and the angle between what

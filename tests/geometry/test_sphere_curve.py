@@ -63,13 +63,13 @@ def test_poly_curve_lies_on_the_sphere_and_passes_through_the_points(scene):
     assert obj.data.dimensions == '3D'
 
 
-def test_curve_matches_the_core_spline(scene, factory_reset):
+@pytest.mark.parametrize("spline, method", [('NATURAL', "natural"), ('AUTO', "optimal")])  # AUTO: 5 points
+def test_curve_matches_the_core_spline(scene, factory_reset, spline, method):
     core = factory_reset.core
     _sphere, _objects, directions = scene
-    bpy.ops.manifold_bezier.sphere_curve(resolution=4)
+    bpy.ops.manifold_bezier.sphere_curve(resolution=4, spline=spline)
     co, _, _ = world_curve_points(_curve_objects()[0])
-    spline = core.interpolate(core.Sphere(), directions)
-    expected = CENTRE + 2.0 * spline(np.linspace(0.0, 4.0, 17))
+    expected = CENTRE + 2.0 * core.interpolate(core.Sphere(), directions, method=method)(np.linspace(0.0, 4.0, 17))
     assert np.abs(co - expected).max() < 2e-6
 
 
@@ -186,11 +186,13 @@ def test_time_stamps_from_a_custom_property(factory_reset):
     # By name the times are not increasing: a clear error.
     with pytest.raises(RuntimeError, match="Times must increase along the points"):
         bpy.ops.manifold_bezier.sphere_curve(time_property="time")
-    assert bpy.ops.manifold_bezier.sphere_curve(time_property="time", order='TIME', resolution=3) == {'FINISHED'}
-    co, _, _ = world_curve_points(_curve_objects()[0])
-    spline = core.interpolate(core.Sphere(), d, times)
     expected_t = np.concatenate([np.linspace(a, b, 4)[:-1] for a, b in zip(times[:-1], times[1:])] + [times[-1:]])
-    assert np.abs(co - spline(expected_t)).max() < 2e-6
+    for spline, method in (('NATURAL', "natural"), ('OPTIMAL', "optimal")):
+        assert bpy.ops.manifold_bezier.sphere_curve(time_property="time", order='TIME', resolution=3,
+                                                    spline=spline) == {'FINISHED'}
+        co, _, _ = world_curve_points(_curve_objects()[0])
+        expected = core.interpolate(core.Sphere(), d, times, method=method)(expected_t)
+        assert np.abs(co - expected).max() < 2e-6
 
 
 def test_rerun_updates_the_same_curve(scene):

@@ -13,12 +13,12 @@ pytestmark = pytest.mark.numpy_only  # no bpy needed
 
 def test_the_options_and_their_defaults():
     assert NAMES == ("mode", "cutoff_period", "target", "step", "frame_range", "frame_start", "frame_end",
-                     "include_location", "key_style", "tolerance", "tangents", "cyclic", "only_selected_keys", "blend_in",
+                     "include_location", "key_style", "tolerance", "tangents", "spline", "cyclic", "only_selected_keys", "blend_in",
                      "blend_out", "pin_key_type", "source")
     assert FitSettings() == FitSettings(mode="INTERPOLATE", target="REPLACE", cutoff_period=8.0, step=1.0,
                                         frame_range="KEYED", frame_start=1.0, frame_end=250.0,
                                         include_location=False, key_style="SPLINE", tolerance=math.radians(0.1),
-                                        tangents="CLAMPED",
+                                        tangents="CLAMPED", spline="AUTO",
                                         cyclic="AUTO", only_selected_keys=False, blend_in=0.0, blend_out=0.0,
                                         pin_key_type="NONE", source="KEYS")
     specs = {spec.name: spec for spec in options.specs(FitSettings)}
@@ -27,6 +27,7 @@ def test_the_options_and_their_defaults():
     assert specs["frame_range"].option.identifiers == ("KEYED", "SCENE", "CUSTOM")
     assert specs["key_style"].option.identifiers == ("SPLINE", "AUTO_CLAMPED", "LINEAR", "SPARSE")
     assert specs["tangents"].option.identifiers == ("CLAMPED", "NATURAL")
+    assert specs["spline"].option.identifiers == ("AUTO", "NATURAL", "OPTIMAL")
     assert specs["cyclic"].option.identifiers == ("AUTO", "ALWAYS", "NEVER")
     assert specs["pin_key_type"].option.identifiers == ("NONE", "KEYFRAME", "BREAKDOWN", "MOVING_HOLD", "EXTREME",
                                                         "JITTER", "GENERATED")
@@ -40,7 +41,7 @@ def test_the_options_and_their_defaults():
     assert (step.label, step.min, step.soft_max, step.step, step.precision) == ("Step", 0.02, 10.0, 10, 2)
     assert [specs[name].option.label for name in NAMES] == [
         "Mode", "Cutoff Period", "Result", "Step", "Range", "Start", "End", "Location Too", "Keys", "Tolerance",
-        "Tangents",
+        "Tangents", "Spline",
         "Cyclic", "Only Selected Keys", "Blend In", "Blend Out", "Pin Keys", "Source"]
 
 
@@ -55,6 +56,9 @@ def test_the_options_and_their_defaults():
     ({"key_style": "SPARSE", "include_location": True}, "Sparse keys are fitted within an angle"),
     ({"key_style": "SPARSE", "source": "VISUAL"}, "Sparse keys need the rotation keys as the source"),
     ({"tangents": "AUTO"}, "tangents must be one of CLAMPED, NATURAL"),
+    ({"spline": "BEST"}, "spline must be one of AUTO, NATURAL, OPTIMAL"),
+    ({"spline": "OPTIMAL"}, "the optimal spline is the one of least acceleration, which may overshoot the keys: set "
+     "Tangents to Natural"),
     ({"blend_in": -1.0}, "blend_in must be at least 0"),
     ({"step": 0.01}, "step must be at least 0.02"),
     ({"include_location": 1}, "include_location must be True or False"),
