@@ -22,7 +22,7 @@ from . import sparse, spline_choice
 from .settings import FitError
 
 #: rotation tracks fitted per vectorized call (the progress counter moves once per call).
-TRACKS_PER_CALL = 50
+TRACKS_PER_CALL = 100
 #: baked values closer than this to a key's own value (on an exactly interpolated key) are written as the key's
 #: value itself, bit for bit: interpolation reproduces every key exactly as Blender plays it.
 SNAP = 1e-5
