@@ -43,15 +43,18 @@ class Recurrence:
         self.c2 = np.asarray(c2, dtype=float).reshape(self.count, block)
         g = np.zeros((block + 2, 2, self.count))  # rows 0, 1: the entry state (position-major: contiguous steps)
         g[0, 0] = g[1, 1] = 1.0
-        c1, c2 = np.ascontiguousarray(self.c1.T), np.ascontiguousarray(self.c2.T)
+        rows = block  # rows of the response made: past them it has decayed to zeros
         for t in range(block):
-            np.multiply(c1[t], g[t + 1], out=g[t + 2])
-            g[t + 2] += c2[t] * g[t]
+            np.multiply(self.c1[:, t], g[t + 1], out=g[t + 2])
+            g[t + 2] += self.c2[:, t] * g[t]
             np.negative(g[t + 2], out=g[t + 2])
             if t % 8 == 7 and np.abs(g[t + 1 : t + 3]).max() < 1e-20:  # decayed past float64's rounding: zeros on
+                rows = t + 1
                 break
-        self._size = np.abs(g[2:]).max(axis=(1, 2))
-        self.response = np.ascontiguousarray(g[2:].transpose(2, 0, 1))  # (count, block, 2)
+        #: whether the response reaches the block's last rows (which carry its state into the next block)
+        self.spans_block = rows == block
+        self._size = np.abs(g[2 : rows + 2]).max(axis=(1, 2))
+        self.response = np.ascontiguousarray(g[2 : rows + 2].transpose(2, 0, 1))  # (count, rows, 2)
         self._typed = {}
 
     def _coefficients(self, dtype):
@@ -63,7 +66,8 @@ class Recurrence:
             # decay geometrically, about exp(-1/(√2 ℓ)) a row for a smoothing length of ℓ knots): not corrected.
             above = np.flatnonzero(self._size > 0.01 * np.finfo(dtype).eps)
             reach = int(above[-1]) + 1 if len(above) else 0
-            self._typed[dtype] = (c1, c2, response, response[:, -2:].tolist(), reach)
+            last = response[:, -2:] if self.spans_block else np.zeros((self.count, 2, 2), dtype=dtype)
+            self._typed[dtype] = (c1, c2, response, last.tolist(), reach)
         return self._typed[dtype]
 
     def __call__(self, x):
@@ -150,9 +154,9 @@ class SmoothingFactor:
         self.forward = Recurrence(f1, f2, self.block)
         # Lᵀ x = y backwards over the padded rows: position i'' is unknown q = total - 1 - i'', and
         # x_q = y_q - l1_{q+1} x_{q+1} - l2_{q+2} x_{q+2}.
-        q = total - 1 - np.arange(total)
-        b1 = np.where(q + 1 < size, l1[np.clip(q + 1, 0, size - 1)], 0.0)
-        b2 = np.where(q + 2 < size, l2[np.clip(q + 2, 0, size - 1)], 0.0)
+        b1, b2 = np.zeros(total), np.zeros(total)
+        b1[total - size + 1 :] = l1[:0:-1]  # position i'' = total - 1 - q holds l1_{q+1}, for q + 1 < size
+        b2[total - size + 2 :] = l2[:1:-1]
         self.backward = Recurrence(b1, b2, self.block)
 
     def typed(self, dtype):
