@@ -36,6 +36,7 @@ def compute(summary, progress=None):
     Rotation tracks keyed on the same frames and baked on the same frames, with no rule of their own (a whole
     armature of motion capture) are fitted together, in one vectorized call per TRACKS_PER_CALL tracks."""
     settings = summary.settings
+    _convert_keys(summary.plans)
     spline_choice.choose(summary)  # each owner's spline, natural or optimal
     total = len(summary.plans)
     done = 0
@@ -58,19 +59,25 @@ def _special(track):
             or track.locked is not None or track.blend is not None)
 
 
+def _convert_keys(plans):
+    """Every owner's rotation keys as unit quaternions (``track.unit_keys``), converted (and checked) before
+    anything is fitted."""
+    for owner_plan in plans:
+        track = owner_plan.rotation
+        with _naming(owner_plan):
+            track.unit_keys = track.key_quaternions if track.key_quaternions is not None else \
+                _to_quaternions(track.key_values, owner_plan.rotation_mode, track.key_frames)
+
+
 def _groups(plans):
-    """Lists of (owner plan, key quaternions) whose rotations share their key and bake frames and have no rule of
-    their own. Every owner's keys are converted (and checked) before anything is fitted."""
+    """Lists of (owner plan, key quaternions) whose rotations share their key and bake frames, spline and no rule of
+    their own."""
     groups = {}
     for number, owner_plan in enumerate(plans):
         track = owner_plan.rotation
-        with _naming(owner_plan):
-            keys = track.key_quaternions if track.key_quaternions is not None else \
-                _to_quaternions(track.key_values, owner_plan.rotation_mode, track.key_frames)
-        track.unit_keys = keys
         key = ("own", number) if _special(track) else (track.key_frames.tobytes(), track.frames.tobytes(),
                                                        owner_plan.spline)
-        groups.setdefault(key, []).append((owner_plan, keys))
+        groups.setdefault(key, []).append((owner_plan, track.unit_keys))
     return list(groups.values())
 
 

@@ -16,11 +16,8 @@ refuses OPTIMAL there). Numpy only (no bpy).
 
 import dataclasses
 
-import numpy as np
-
 from ..core import SO3, clamped, quaternion
 from . import fitting
-from . import modes as rotation_modes
 from .settings import AUTO_MAX_KEYS, AUTO_MAX_TOTAL_KEYS
 
 _SO3 = SO3()
@@ -33,13 +30,7 @@ def _covered(owner_plan, interpolating):
         return False
     if not interpolating:
         return True  # a smoothing spline smooths holds like any data
-    keys = track.key_quaternions
-    if keys is None:
-        with np.errstate(invalid="ignore", divide="ignore"):  # a zero quaternion key is refused later, by name
-            keys = rotation_modes.to_quaternions(track.key_values, owner_plan.rotation_mode)
-    if not np.isfinite(keys).all():
-        return True
-    return clamped.holds(_SO3, keys, fitting.HOLD_TOLERANCE) is None
+    return clamped.holds(_SO3, track.unit_keys, fitting.HOLD_TOLERANCE) is None  # (converted by compute)
 
 
 def choose(summary):
