@@ -547,15 +547,20 @@ def final_checks(nodes, velocities, spacing):
         r = qconjmul(nodes[:, a:b], nodes[:, a + 1 : b + 1])
         dots[a:b] = r[0]
         log_and_half(fold(r), False, out=(logs[:, a:b], None))
-    if (dots < 0.0).any():
-        signs = np.ones((n, m))
-        signs[1:] = np.cumprod(np.where(dots < 0.0, -1.0, 1.0), axis=0)
-        nodes *= signs
+    _sign_continuous(nodes, dots)
     if _near_cut_locus(dots, 1.01).any():
         failed.add("fitted nodes: unique geodesics")
     if not _control_polygons_safe(velocities, spacing, dots):
         failed.add("control points")
     return logs, failed
+
+
+def _sign_continuous(nodes, dots):
+    """Flip the signs of nodes (4, n, m) in place so that consecutive ones have dots (n-1, m) >= 0."""
+    if (dots < 0.0).any():
+        signs = np.ones(nodes.shape[1:])
+        signs[1:] = np.cumprod(np.where(dots < 0.0, -1.0, 1.0), axis=0)
+        nodes *= signs
 
 
 def _control_polygons_safe(velocities, spacing, dots):
@@ -690,15 +695,13 @@ def _store(array, x, block):
         array[block, a:b] = x[:, a:b].transpose(2, 1, 0)
 
 
-def fit_tracks(points, times, lam, *, bulk=None, tol=TOL, max_passes=MAX_PASSES):
-    """The fit of tracks points (M, n, 4) (float64) sharing the times (n,), lam > 0. Returns nodes (M, n, 4),
-    velocities (M, n, 3), node steps (M, n-1, 3), passes per track (M,) and the names of the failed checks.
-    bulk: the precision of the bulk of the work (default: see FLOAT32_KEYS); tol, max_passes: the stop rule."""
+def _by_blocks(points, work):
+    """work(data, dots) for the blocks of tracks of points (M, n, 4) (float64), on worker threads: data (4, n, m)
+    the block checked and normalized (`_load`), dots (n-1, m) for work to fill with <p_j, p_{j+1}> of the data;
+    work returns nodes (4, n, m), velocities (3, n, m), node steps (3, n-1, m), passes (m,), failed checks. Returns
+    the nodes (M, n, 4), velocities (M, n, 3), node steps (M, n-1, 3), passes (M,) and all failed checks (with the
+    data's own: finite, unit, unique geodesics)."""
     m, n = points.shape[:2]
-    if bulk is None:
-        bulk = np.float32 if n >= FLOAT32_KEYS else np.float64
-    factor = SmoothingFactor(times, lam)
-    solve_dtype = solve_precision(factor, bulk)
     nodes, velocities, steps = np.empty((m, n, 4)), np.empty((m, n, 3)), np.empty((m, n - 1, 3))
     passes = np.zeros(m, dtype=int)
     failed = set()
@@ -709,7 +712,7 @@ def fit_tracks(points, times, lam, *, bulk=None, tol=TOL, max_passes=MAX_PASSES)
             failed.update(bad)
             return
         dots = np.empty((n - 1, data.shape[2]))
-        fitted, v, logs, counts, bad = _fit_block(data, factor, bulk, solve_dtype, tol, max_passes, dots)
+        fitted, v, logs, counts, bad = work(data, dots)
         if _near_cut_locus(dots, 1.01).any():
             bad.add("points: unique geodesics")
         failed.update(bad)
@@ -722,36 +725,31 @@ def fit_tracks(points, times, lam, *, bulk=None, tol=TOL, max_passes=MAX_PASSES)
     return nodes, velocities, steps, passes, failed
 
 
+def fit_tracks(points, times, lam, *, bulk=None, tol=TOL, max_passes=MAX_PASSES):
+    """The fit of tracks points (M, n, 4) (float64) sharing the times (n,), lam > 0. Returns nodes (M, n, 4),
+    velocities (M, n, 3), node steps (M, n-1, 3), passes per track (M,) and the names of the failed checks.
+    bulk: the precision of the bulk of the work (default: see FLOAT32_KEYS); tol, max_passes: the stop rule."""
+    if bulk is None:
+        bulk = np.float32 if points.shape[1] >= FLOAT32_KEYS else np.float64
+    factor = SmoothingFactor(times, lam)
+    solve_dtype = solve_precision(factor, bulk)
+    return _by_blocks(points, lambda data, dots: _fit_block(data, factor, bulk, solve_dtype, tol, max_passes, dots))
+
+
 def interpolate_tracks(points, times, *, bulk=np.float64):
     """The natural-spline interpolation of tracks points (M, n, 4) sharing the times (n,): nodes (the points,
     normalized and sign-continuous) (M, n, 4), velocities (M, n, 3), node steps (M, n-1, 3), failed checks.
     In float64 by default: one pass, whose results then equal the 3×3 development's to rounding."""
-    m, n = points.shape[:2]
     factor = SmoothingFactor(times, 0.0)
     solve_dtype = solve_precision(factor, bulk)
-    nodes, velocities, steps = np.empty((m, n, 4)), np.empty((m, n, 3)), np.empty((m, n - 1, 3))
-    failed = set()
 
-    def job(block):
-        data, bad = _load(points, block)
-        if bad:
-            failed.update(bad)
-            return
-        dots = np.empty((n - 1, data.shape[2]))
+    def work(data, dots):
         v, logs = Tracks(data, factor, bulk, solve_dtype).interpolate(dots)
-        if _near_cut_locus(dots, 1.01).any():
-            failed.add("points: unique geodesics")
-        if not _control_polygons_safe(v, factor.h, dots):
-            failed.add("control points")
-        if (dots < 0.0).any():
-            signs = np.ones((n, data.shape[2]))
-            signs[1:] = np.cumprod(np.where(dots < 0.0, -1.0, 1.0), axis=0)
-            data *= signs
-        _store(nodes, data, block)
-        _store(velocities, v, block)
-        _store(steps, logs, block)
+        failed = set() if _control_polygons_safe(v, factor.h, dots) else {"control points"}
+        _sign_continuous(data, dots)
+        return data, v, logs, 1, failed
 
-    _run(job, m, n)
+    nodes, velocities, steps, _passes, failed = _by_blocks(points, work)
     return nodes, velocities, steps, failed
 
 
