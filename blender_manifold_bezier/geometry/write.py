@@ -169,11 +169,7 @@ def write_mesh(mesh, vertices, quads=None, *, uvs=None, smooth=True, face_attrib
     mesh.vertices.add(len(vertices))
     set_positions(mesh, vertices)
     if quads is not None and len(quads):
-        mesh.loops.add(quads.size)
-        mesh.loops.foreach_set("vertex_index", quads.reshape(-1))
-        mesh.polygons.add(len(quads))
-        mesh.polygons.foreach_set("loop_start", np.arange(0, quads.size, 4, dtype=np.int32))
-        mesh.polygons.foreach_set("loop_total", np.full(len(quads), 4, dtype=np.int32))
+        _add_faces(mesh, quads)
         if smooth:
             mesh.polygons.foreach_set("use_smooth", np.ones(len(quads), dtype=bool))
     mesh.update(calc_edges=True)
@@ -185,6 +181,17 @@ def write_mesh(mesh, vertices, quads=None, *, uvs=None, smooth=True, face_attrib
         attr.data.foreach_set("value", np.asarray(values, dtype=dtype))
     mesh.update()
     return mesh
+
+
+def _add_faces(mesh, faces):
+    """The loops and polygons of faces (F, k) of vertex indices, every face with k corners."""
+    faces = np.asarray(faces, dtype=np.int32)
+    corners = faces.shape[1]
+    mesh.loops.add(faces.size)
+    mesh.loops.foreach_set("vertex_index", faces.reshape(-1))
+    mesh.polygons.add(len(faces))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, faces.size, corners, dtype=np.int32))
+    mesh.polygons.foreach_set("loop_total", np.full(len(faces), corners, dtype=np.int32))
 
 
 def write_point_attribute(mesh, name, data_type, values):
@@ -228,11 +235,7 @@ def marker_mesh(size):
     tris = np.array([[0, 1, 3], [0, 3, 2], [0, 2, 4], [0, 4, 1], [1, 4, 2], [1, 2, 3]])
     mesh.vertices.add(len(verts))
     mesh.vertices.foreach_set("co", verts.astype(np.float32).reshape(-1))
-    mesh.loops.add(tris.size)
-    mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).reshape(-1))
-    mesh.polygons.add(len(tris))
-    mesh.polygons.foreach_set("loop_start", np.arange(0, tris.size, 3, dtype=np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(len(tris), 3, dtype=np.int32))
+    _add_faces(mesh, tris)
     mesh.update(calc_edges=True)
     return mesh
 
