@@ -38,9 +38,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # Isolate Blender's user directory before bpy is imported (the add-on is enabled from the source tree).
 os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="manifold-bezier-bench-"))
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))  # report.py
+sys.path.insert(0, str(ROOT / "benchmarks"))  # report.py, capture.py
 
 import numpy as np  # noqa: E402
+from capture import new_armature, random_rotvecs  # noqa: E402
 from report import Report, fmt, num  # noqa: E402
 
 PACKAGE = "blender_manifold_bezier"
@@ -76,18 +77,6 @@ class Keys:
         self.ChannelWrite = channel_write
 
 
-def random_rotvecs(n, frames, rng):
-    """n bones × frames smooth rotation vectors: a few slow sinusoids per component (periods 40..400 frames)."""
-    t = np.arange(frames, dtype=float)
-    out = np.zeros((n, frames, 3))
-    for _ in range(4):
-        period = rng.uniform(40.0, 400.0, size=(n, 1, 3))
-        phase = rng.uniform(0.0, 2 * np.pi, size=(n, 1, 3))
-        amplitude = rng.uniform(0.05, 0.35, size=(n, 1, 3))
-        out += amplitude * np.sin(2 * np.pi * t[None, :, None] / period + phase)
-    return out
-
-
 def build_rig(args, core, rotation_modes, compat, animation):
     import bpy
 
@@ -97,21 +86,11 @@ def build_rig(args, core, rotation_modes, compat, animation):
     addon_utils.enable(PACKAGE, default_set=True)
     scene = bpy.context.scene
     scene.render.fps = 24
-    armature = bpy.data.armatures.new("Rig")
-    rig = bpy.data.objects.new("Rig", armature)
-    scene.collection.objects.link(rig)
-    bpy.context.view_layer.objects.active = rig
-    rig.select_set(True)
-    bpy.ops.object.mode_set(mode='EDIT')
-    names = [f"Bone.{i:03d}" for i in range(args.bones)]
-    for i, name in enumerate(names):
-        bone = armature.edit_bones.new(name)
-        bone.head = (i % 10, i // 10, 0.0)
-        bone.tail = (i % 10, i // 10, 1.0)
-    bpy.ops.object.mode_set(mode='OBJECT')
+    rig, names = new_armature(args.bones)
 
     rng = np.random.default_rng(args.seed)
-    clean = core.SO3().exp(np.array([1.0, 0, 0, 0]), random_rotvecs(args.bones, args.frames, rng))
+    motion = random_rotvecs(args.bones, args.frames, rng, periods=(40.0, 400.0), amplitudes=(0.05, 0.35))
+    clean = core.SO3().exp(np.array([1.0, 0, 0, 0]), motion)
     jitter = rng.normal(size=(args.bones, args.frames, 3))
     jitter *= (np.radians(args.noise) / np.sqrt(3.0))
     noisy = core.SO3().exp(clean, jitter)

@@ -48,6 +48,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import numpy as np  # noqa: E402
+from capture import new_armature, random_rotvecs  # noqa: E402
 from report import Report, num  # noqa: E402
 
 PACKAGE = "blender_manifold_bezier"
@@ -87,17 +88,6 @@ def reset():
     bpy.context.scene.render.fps = 30
 
 
-def random_rotvecs(n, frames, rng):
-    t = np.arange(frames, dtype=float)
-    out = np.zeros((n, frames, 3))
-    for _ in range(4):
-        period = rng.uniform(60.0, 500.0, size=(n, 1, 3))
-        phase = rng.uniform(0.0, 2 * np.pi, size=(n, 1, 3))
-        amplitude = rng.uniform(0.05, 0.4, size=(n, 1, 3))
-        out += amplitude * np.sin(2 * np.pi * t[None, :, None] / period + phase)
-    return out
-
-
 def write_keys(fcurve, frames, values):
     points = fcurve.keyframe_points
     points.add(len(frames))
@@ -112,20 +102,11 @@ def synthetic_rig(args):
     from blender_manifold_bezier import compat, core
 
     reset()
-    armature = bpy.data.armatures.new("Rig")
-    rig = bpy.data.objects.new("Rig", armature)
-    bpy.context.scene.collection.objects.link(rig)
-    bpy.context.view_layer.objects.active = rig
-    rig.select_set(True)
-    bpy.ops.object.mode_set(mode='EDIT')
-    names = [f"Bone.{i:03d}" for i in range(args.bones)]
-    for i, name in enumerate(names):
-        bone = armature.edit_bones.new(name)
-        bone.head, bone.tail = (i % 10, i // 10, 0.0), (i % 10, i // 10, 1.0)
-    bpy.ops.object.mode_set(mode='OBJECT')
+    rig, names = new_armature(args.bones)
     rng = np.random.default_rng(args.seed)
     so3 = core.SO3()
-    clean = so3.exp(np.array([1.0, 0, 0, 0]), random_rotvecs(args.bones, args.frames, rng))
+    motion = random_rotvecs(args.bones, args.frames, rng, periods=(60.0, 500.0), amplitudes=(0.05, 0.4))
+    clean = so3.exp(np.array([1.0, 0, 0, 0]), motion)
     noisy = so3.exp(clean, rng.normal(size=clean.shape[:-1] + (3,)) * math.radians(args.jitter) / math.sqrt(3.0))
     noisy = np.array([core.quaternion.sign_continuous(q) for q in noisy])
     noisy *= np.where(rng.random((args.bones, args.frames, 1)) < 0.3, -1.0, 1.0)
