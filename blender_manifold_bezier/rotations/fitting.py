@@ -86,12 +86,12 @@ def bake_frames(start, end, step, keys=None):
         return frames
     if len(keys) == len(frames) and np.all(np.abs(keys - frames) <= FRAME_TOLERANCE):
         return keys  # the usual case of motion capture: the grid is the keys
-    grid = frames[_distance_to_nearest(frames, keys) >= 0.25 * step]
+    grid = frames[distance_to_nearest(frames, keys) >= 0.25 * step]
     return merge_frames(np.concatenate((grid, keys)))
 
 
-def _distance_to_nearest(frames, keys):
-    """|frame - nearest key| for each frame, keys sorted."""
+def distance_to_nearest(frames, keys):
+    """|frame - nearest key| for each frame (any number of frames), keys sorted (at least one)."""
     if len(keys) == 1:
         return np.abs(frames - keys[0])
     position = np.clip(np.searchsorted(keys, frames), 1, len(keys) - 1)

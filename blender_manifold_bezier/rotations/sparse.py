@@ -82,13 +82,7 @@ def _forced(candidates, track, settings):
         keys = track.key_frames
     if not len(keys):
         return None
-    return _near(keys, candidates) <= fitting.FRAME_TOLERANCE
-
-
-def _near(sorted_times, times):
-    """Distance from each of ``times`` to the nearest of ``sorted_times``."""
-    position = np.clip(np.searchsorted(sorted_times, times), 1, max(len(sorted_times) - 1, 1))
-    return np.minimum(np.abs(sorted_times[position] - times), np.abs(sorted_times[position - 1] - times))
+    return fitting.distance_to_nearest(candidates, keys) <= fitting.FRAME_TOLERANCE
 
 
 def _rows(all_times, times):
@@ -138,7 +132,8 @@ def _with_half_frames(owner_plan, settings, keys, samples, candidates, rows):
     starts, ends = frames[segment], frames[segment + 1]
     fine = track.frames[_inside_any(track.frames, starts, ends)]
     halves = np.concatenate([np.arange(np.floor(a) + 0.5, b, 1.0) for a, b in zip(starts, ends)])
-    halves = halves[_inside_any(halves, starts, ends) & (_near(candidates, halves) >= KEY_SPACING)]
+    halves = halves[_inside_any(halves, starts, ends)
+                    & (fitting.distance_to_nearest(halves, candidates) >= KEY_SPACING)]
     refined = np.union1d(samples, fine)
     more = np.union1d(candidates, halves)
     again, = _sparse([(owner_plan, refined, more, np.searchsorted(refined, more),
@@ -204,7 +199,8 @@ def measure(owner_plan):
     sparse.max_error = float(error.max(initial=0.0))
     sparse.rms_error = float(np.sqrt(np.mean(error ** 2))) if len(error) else 0.0
     track.result.between_deviation = sparse.max_error
-    keyed = _near(samples, track.key_frames) <= fitting.FRAME_TOLERANCE  # the original keys in the range
+    # the original keys in the range
+    keyed = fitting.distance_to_nearest(track.key_frames, samples) <= fitting.FRAME_TOLERANCE
     at_keys = np.searchsorted(samples, track.key_frames[keyed] - fitting.FRAME_TOLERANCE)
     track.result.played_deviation = float(angles(quats[at_keys], track.unit_keys[keyed]).max(initial=0.0))
     owner_plan.accel_after = fitting.mean_square_angular_acceleration(rotation_modes.sign_continuous(quats),

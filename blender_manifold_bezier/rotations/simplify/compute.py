@@ -24,6 +24,7 @@ import numpy as np
 from ...core import SO3, interpolate
 from ...core.manifold import ManifoldError
 from .. import modes as rotation_modes
+from ..fitting import distance_to_nearest
 from ..settings import FitError
 from . import bezier, fitting
 from .summary import ChannelKeys, OwnerResult
@@ -49,19 +50,11 @@ def check_times(key_frames, subframes=SUBFRAMES):
     key_frames = np.asarray(key_frames, dtype=float)
     first, last = float(key_frames[0]), float(key_frames[-1])
     whole = np.arange(np.ceil(first - 1e-9), np.floor(last + 1e-9) + 1.0)
-    candidates = np.union1d(key_frames, whole[_gaps(key_frames, whole) >= KEY_SPACING])
+    candidates = np.union1d(key_frames, whole[distance_to_nearest(whole, key_frames) >= KEY_SPACING])
     step = subframes + 1
     grid = np.arange(np.ceil(first * step - 1e-9), np.floor(last * step + 1e-9) + 1.0) / step
-    samples = np.union1d(candidates, grid[_gaps(candidates, grid) > SAME_TIME])
+    samples = np.union1d(candidates, grid[distance_to_nearest(grid, candidates) > SAME_TIME])
     return candidates, samples, np.searchsorted(samples, candidates)
-
-
-def _gaps(sorted_times, times):
-    """Distance from each of ``times`` to the nearest of ``sorted_times``."""
-    if not len(times):
-        return np.zeros(0)
-    position = np.clip(np.searchsorted(sorted_times, times), 1, max(len(sorted_times) - 1, 1))
-    return np.minimum(np.abs(sorted_times[position] - times), np.abs(sorted_times[position - 1] - times))
 
 
 # --------------------------------------------------------------------------------------------------- targets
