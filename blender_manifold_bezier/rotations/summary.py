@@ -183,16 +183,14 @@ class FitSummary:
         s = self.settings
         count = len(self.plans)
         if s.mode == "SMOOTH":
-            head = _("Smoothed (cutoff {cutoff} frames) {count} rotations: wrote {keys} keys on {channels} channels, "
-                     "every {step} frames") if count != 1 else \
-                _("Smoothed (cutoff {cutoff} frames) 1 rotation: wrote {keys} keys on {channels} channels, "
-                  "every {step} frames")
+            head = _("Smoothed (cutoff {cutoff} frames) {count} rotations: wrote {keys} keys on {channels} channels") \
+                if count != 1 else _("Smoothed (cutoff {cutoff} frames) 1 rotation: wrote {keys} keys on {channels} "
+                                     "channels")
         else:
-            head = _("Interpolated {count} rotations: wrote {keys} keys on {channels} channels, every {step} frames") \
-                if count != 1 else _("Interpolated 1 rotation: wrote {keys} keys on {channels} channels, every {step} "
-                                     "frames")
-        if s.key_style == "SPARSE":  # no step: the keys go where the tolerance needs them
-            head = head.replace(", every {step} frames", _(" (Sparse, tolerance {tolerance}°)"))
+            head = _("Interpolated {count} rotations: wrote {keys} keys on {channels} channels") if count != 1 else \
+                _("Interpolated 1 rotation: wrote {keys} keys on {channels} channels")
+        # Sparse has no step: the keys go where the tolerance needs them.
+        head += _(" (Sparse, tolerance {tolerance}°)") if s.key_style == "SPARSE" else _(", every {step} frames")
         lines = [head.format(cutoff=f"{s.cutoff_period:g}", count=count, keys=self.keys_written,
                              channels=self.channels_written, step=f"{s.step:g}",
                              tolerance=f"{np.degrees(s.tolerance):.4g}")]
