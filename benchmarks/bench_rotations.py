@@ -60,6 +60,7 @@ def parse_args():
     parser.add_argument("--sign-flips", action="store_true", help="also flip the sign of 30%% of the keys")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="a small run: 10 bones × 2000 frames")
+    parser.add_argument("--profile", metavar="FILE", help="also write cProfile statistics of our run to FILE")
     parser.add_argument("--write-docs", action="store_true",
                         help="also write the measured tables to docs/benchmarks/bench_rotations.md")
     args = parser.parse_args()
@@ -136,7 +137,7 @@ def io_floor(rig, action, compat):
         co = np.empty(2 * len(points), dtype=np.float32)
         points.foreach_get("co", co)
         points.foreach_set("co", co)
-        fcurve.update()
+        points.handles_recalc()
     return time.perf_counter() - start
 
 
@@ -290,11 +291,22 @@ def main():
     floor_time = io_floor(rig, floor_action, compat)
     compat.assign_action(rig, original, compat.slot_identifier(rig))
     bpy.data.actions.remove(floor_action)
+    # The scene changes made here (the action reassigned) are evaluated now, not inside our timed run: Butterworth's
+    # run, too, starts on an evaluated scene (the operators called before it have updated it).
+    bpy.context.view_layer.update()
     phases, restore = timing_phases(api, playback)
+    profiler = None
+    if args.profile:
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
     start = time.perf_counter()
     result = bpy.ops.manifold_bezier.fit_rotations(mode='SMOOTH', target='REPLACE', cutoff_period=cutoff, step=1.0,
                                                    frame_range='KEYED', key_style='AUTO_CLAMPED')
     our_time = time.perf_counter() - start
+    if profiler is not None:
+        profiler.disable()
+        profiler.dump_stats(args.profile)
     restore()
     assert result == {'FINISHED'}, result
     ours, _ours_bone_deviation = measures(read_tracks(rig, original, names, compat, animation), frames, noisy, clean,

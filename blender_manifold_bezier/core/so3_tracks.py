@@ -670,11 +670,16 @@ def _tracks_of(points, times):
     return points.reshape((-1, n, 4)), points.shape[:-2], times
 
 
+def _block_count(m, n):
+    """Blocks of tracks for M = m tracks of n keys: at least one per worker thread, at most TRACK_KEYS keys each."""
+    return min(m, max(threads.workers(m), math.ceil(m * n / TRACK_KEYS)))
+
+
 def _run(job, m, n):
     """job(block) for slices of consecutive tracks of M = m tracks of n keys: at least one block per worker
     thread, at most TRACK_KEYS keys a block."""
     workers = threads.workers(m)
-    count = min(m, max(workers, math.ceil(m * n / TRACK_KEYS)))
+    count = _block_count(m, n)
     bounds = np.linspace(0, m, count + 1).astype(int)
     numbers = THREAD_BLOCK_NUMBERS if workers > 1 else BLOCK_NUMBERS
 
@@ -688,23 +693,21 @@ def _run(job, m, n):
     threads.run(run, [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])])
 
 
-def _store(array, x, block):
-    """Tracks `block` of an output array (M, n, k) from a block x (k, n, m), transposed in blocks of knots."""
-    m, n = x.shape[2], x.shape[1]
-    for a, b in _spans(n, m):
-        array[block, a:b] = x[:, a:b].transpose(2, 1, 0)
-
-
 def _by_blocks(points, work):
     """work(data, dots) for the blocks of tracks of points (M, n, 4) (float64), on worker threads: data (4, n, m)
     the block checked and normalized (`_load`), dots (n-1, m) for work to fill with <p_j, p_{j+1}> of the data;
     work returns nodes (4, n, m), velocities (3, n, m), node steps (3, n-1, m), passes (m,), failed checks. Returns
     the nodes (M, n, 4), velocities (M, n, 3), node steps (M, n-1, 3), passes (M,) and all failed checks (with the
-    data's own: finite, unit, unique geodesics)."""
+    data's own: finite, unit, unique geodesics).
+
+    The outputs are views with the tracks last in memory (`_tracks_first`): the block's own arrays when one block
+    holds every track (a worker thread's call), else arrays (k, n, M) that the blocks fill. Transposed copies
+    (tracks first in memory) cost more than all that a bake on the key frames does with them."""
     m, n = points.shape[:2]
-    nodes, velocities, steps = np.empty((m, n, 4)), np.empty((m, n, 3)), np.empty((m, n - 1, 3))
     passes = np.zeros(m, dtype=int)
     failed = set()
+    arrays = [None, None, None]  # nodes, velocities, steps, (k, n, M)
+    split = _block_count(m, n) > 1
 
     def job(block):
         data, bad = _load(points, block)
@@ -712,17 +715,32 @@ def _by_blocks(points, work):
             failed.update(bad)
             return
         dots = np.empty((n - 1, data.shape[2]))
-        fitted, v, logs, counts, bad = work(data, dots)
+        outputs = work(data, dots)
+        bad = outputs[4]
         if _near_cut_locus(dots, 1.01).any():
             bad.add("points: unique geodesics")
         failed.update(bad)
-        passes[block] = counts
-        _store(nodes, fitted, block)
-        _store(velocities, v, block)
-        _store(steps, logs, block)
+        passes[block] = outputs[3]
+        for index, x in enumerate(outputs[:3]):
+            if not split:
+                arrays[index] = x
+                continue
+            with lock:
+                if arrays[index] is None:
+                    arrays[index] = np.empty(x.shape[:2] + (m,), dtype=x.dtype)
+            arrays[index][:, :, block] = x
 
+    lock = threading.Lock()
     _run(job, m, n)
+    if failed & {"points: finite", "points: unit"}:  # some block was not fitted: the caller raises the check's error
+        arrays = [np.zeros((4, n, m)), np.zeros((3, n, m)), np.zeros((3, n - 1, m))]
+    nodes, velocities, steps = (_tracks_first(x) for x in arrays)
     return nodes, velocities, steps, passes, failed
+
+
+def _tracks_first(x):
+    """(k, n, m) as the view (m, n, k)."""
+    return x.transpose(2, 1, 0)
 
 
 def fit_tracks(points, times, lam, *, bulk=None, tol=TOL, max_passes=MAX_PASSES):

@@ -118,14 +118,33 @@ def angular_accelerations(quats, times, steps=None):
     return 2.0 * (rates[..., 1:, :] - rates[..., :-1, :]) / (h[1:] + h[:-1])
 
 
+#: numbers (tracks × samples × 3) per block of samples in `mean_square_angular_acceleration`.
+ACCELERATION_BLOCK = 65536
+
+
 def mean_square_angular_acceleration(quats, times, steps=None):
     """Mean of ‖angular acceleration‖² over the interior samples, (rad/frame²)², per track of quaternions (..., k, 4)
-    (a float for one track); NaN with fewer than 3 samples. ``steps`` as in `angular_accelerations`."""
-    acc = angular_accelerations(quats, times, steps)
-    if acc.shape[-2] == 0:
-        out = np.full(acc.shape[:-2], np.nan)
-    else:
-        out = np.einsum("...ki,...ki->...", acc, acc) / acc.shape[-2]
+    (a float for one track); NaN with fewer than 3 samples. ``steps`` as in `angular_accelerations`.
+
+    In blocks of samples (`ACCELERATION_BLOCK`): on whole armatures of motion capture the arrays of all the
+    accelerations at once would be tens of megabytes of fresh memory, slower to allocate than to compute."""
+    times = np.asarray(times, dtype=float)
+    source = np.asarray(quats, dtype=float) if steps is None else steps
+    k = source.shape[-2] + (0 if steps is None else 1)  # samples
+    lead = source.shape[:-2]
+    if k < 3:
+        out = np.full(lead, np.nan)
+        return float(out) if out.ndim == 0 else out
+    total = np.zeros(lead)
+    rows = max(1, ACCELERATION_BLOCK // (3 * max(int(np.prod(lead)), 1)))
+    for a in range(0, k - 2, rows):  # the accelerations at samples a+1 .. b
+        b = min(a + rows, k - 2)
+        if steps is None:
+            acc = angular_accelerations(source[..., a : b + 2, :], times[a : b + 2])
+        else:
+            acc = angular_accelerations(None, times[a : b + 2], steps[..., a : b + 1, :])
+        total += np.einsum("...ki,...ki->...", acc, acc)
+    out = total / (k - 2)
     return float(out) if out.ndim == 0 else out
 
 
@@ -350,7 +369,8 @@ def _fit_rotation_block(times, quats, frames, shape, lam, modes, references, wha
                                               None if velocities is None else velocities[tracks],
                                               tangents="NATURAL" if lazy else None),
                     len(quats), whats)
-    baked = spline(frames)
+    # On the knots the spline is its nodes (exactly: every evaluation passes through them); taken as they are.
+    baked = np.moveaxis(spline._nodes, 0, -2) if on_keys else spline(frames)
     inside = _inside(times, frames)
     # Mocap baked on its own key frames (the usual case): the spline at the keys is already sampled.
     if shape.deviations:

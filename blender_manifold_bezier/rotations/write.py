@@ -179,7 +179,9 @@ def write_channel(fcurves, groups, frames, write, *, style="SPLINE", keep_outsid
         _add_keys(points, new)
     else:
         _add_keys_between(points, new, kept, layout)
-    fcurve.update()
+    # The keys are written in order (the bake frames and the kept keys are sorted and apart): recomputing the
+    # handles is all fcurve.update() would do beyond sorting them again.
+    points.handles_recalc()
     write.written = _written(fcurve, new, style, write.check_times)
     return len(frames)
 
