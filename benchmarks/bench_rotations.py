@@ -15,6 +15,8 @@ shows what happens when it is).
    matches Butterworth's on the same bones (or given with --cutoff-period).
 3. manifold_bezier.fit_rotations (SMOOTH, REPLACE, every frame) runs end to end on all bones: reading the keys,
    fitting, baking and writing them back; its time is measured.
+4. --rounds times (default 3), each on fresh copies of the capture: Butterworth, the I/O floor, ours, back to back
+   (this machine's timings vary by tens of percent from run to run); medians are printed, and every round.
 
 Printed: both times and their ratio (ours / Butterworth; target ≤ 1.5), the time Blender itself needs to read every
 key and write it back with updated handles (a floor for any bake written from Python), a table of our phases (read
@@ -60,7 +62,9 @@ def parse_args():
     parser.add_argument("--sign-flips", action="store_true", help="also flip the sign of 30%% of the keys")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="a small run: 10 bones × 2000 frames")
-    parser.add_argument("--profile", metavar="FILE", help="also write cProfile statistics of our run to FILE")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="rounds of Butterworth and ours back to back, on fresh copies (medians are printed)")
+    parser.add_argument("--profile", metavar="FILE", help="also write cProfile statistics of our last run to FILE")
     parser.add_argument("--write-docs", action="store_true",
                         help="also write the measured tables to docs/benchmarks/bench_rotations.md")
     args = parser.parse_args()
@@ -229,6 +233,56 @@ def timing_phases(api, playback):
     return times, restore
 
 
+def run_butterworth(rig, original, compat, args):
+    """graph.butterworth_smooth on a fresh copy of ``original``, assigned to the rig: (the copy, seconds)."""
+    import bpy
+
+    action = original.copy()
+    action.name = "Mocap.butterworth"
+    compat.assign_action(rig, action, compat.slot_identifier(rig))
+    bpy.context.view_layer.update()
+    with bpy.context.temp_override(**graph_editor_override()):
+        bpy.ops.graph.select_all(action='SELECT')
+        start = time.perf_counter()
+        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=args.cutoff_hz, filter_order=4,
+                                                  samples_per_frame=1, blend=1.0, blend_in_out=1)
+        seconds = time.perf_counter() - start
+    assert result == {'FINISHED'}, result
+    return action, seconds
+
+
+def run_ours(rig, original, compat, api, playback, cutoff, profile=None):
+    """manifold_bezier.fit_rotations (SMOOTH, REPLACE, every frame) end to end on a fresh copy of ``original``,
+    assigned to the rig: (the copy, seconds, {phase label: seconds}); with ``profile``, cProfile statistics of the
+    run go to that file."""
+    import bpy
+
+    action = original.copy()
+    action.name = "Mocap.ours"
+    compat.assign_action(rig, action, compat.slot_identifier(rig))
+    # The scene changes made here (the action reassigned) are evaluated now, not inside the timed run, as for
+    # Butterworth's.
+    bpy.context.view_layer.update()
+    phases, restore = timing_phases(api, playback)
+    profiler = None
+    if profile:
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
+    start = time.perf_counter()
+    try:
+        result = bpy.ops.manifold_bezier.fit_rotations(mode='SMOOTH', target='REPLACE', cutoff_period=cutoff,
+                                                       step=1.0, frame_range='KEYED', key_style='AUTO_CLAMPED')
+        seconds = time.perf_counter() - start
+    finally:
+        restore()
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(profile)
+    assert result == {'FINISHED'}, result
+    return action, seconds, phases
+
+
 def phase_rows(phases, our_time, floor_time, butter_time):
     """Rows (phase, seconds, share of ours, × Butterworth) of our run's phases, the rest and the I/O floor."""
     rows = [[label, seconds, seconds / our_time, seconds / butter_time] for label, seconds in phases.items()]
@@ -257,28 +311,16 @@ def main():
     print(f"built the scene in {time.perf_counter() - start:.2f} s")
     so3 = core.SO3()
     original = rig.animation_data.action
-    butter_action = original.copy()
-    butter_action.name = "Mocap.butterworth"
-
-    # --- Blender's Butterworth, on the copy ---------------------------------------------------------------------
-    compat.assign_action(rig, butter_action, compat.slot_identifier(rig))
     bpy.context.view_layer.objects.active = rig
     bpy.ops.object.mode_set(mode='POSE')
     for pose_bone in rig.pose.bones:
         compat.pose_bone_select(pose_bone, True)
-    with bpy.context.temp_override(**graph_editor_override()):
-        bpy.ops.graph.select_all(action='SELECT')
-        start = time.perf_counter()
-        result = bpy.ops.graph.butterworth_smooth(cutoff_frequency=args.cutoff_hz, filter_order=4,
-                                                  samples_per_frame=1, blend=1.0, blend_in_out=1)
-        butter_time = time.perf_counter() - start
-    assert result == {'FINISHED'}, result
+
+    # Butterworth's deviation (first round) calibrates our cutoff: on the first few bones against Butterworth's
+    # maximum deviation on the same bones, so both final maxima (over all bones) are the same statistic.
+    butter_action, butter_time = run_butterworth(rig, original, compat, args)
     butter, butter_bone_deviation = measures(read_tracks(rig, butter_action, names, compat, animation), frames,
                                              noisy, clean, so3, fitting)
-
-    # --- ours, on the original, end to end through the operator --------------------------------------------------
-    # Calibrate on the first few bones against Butterworth's maximum deviation on the same bones, so both final
-    # maxima (over all bones) are the same statistic of the same data.
     bones = min(args.calibration_bones, args.bones)
     if args.cutoff_period is not None:
         cutoff, how = args.cutoff_period, "given"
@@ -287,29 +329,29 @@ def main():
     else:
         cutoff = calibrate_cutoff(butter_bone_deviation[:bones].max(), frames, noisy, fitting, bones)
         how = "calibrated to the same max deviation"
-    floor_action = original.copy()
-    floor_time = io_floor(rig, floor_action, compat)
-    compat.assign_action(rig, original, compat.slot_identifier(rig))
-    bpy.data.actions.remove(floor_action)
-    # The scene changes made here (the action reassigned) are evaluated now, not inside our timed run: Butterworth's
-    # run, too, starts on an evaluated scene (the operators called before it have updated it).
-    bpy.context.view_layer.update()
-    phases, restore = timing_phases(api, playback)
-    profiler = None
-    if args.profile:
-        import cProfile
-        profiler = cProfile.Profile()
-        profiler.enable()
-    start = time.perf_counter()
-    result = bpy.ops.manifold_bezier.fit_rotations(mode='SMOOTH', target='REPLACE', cutoff_period=cutoff, step=1.0,
-                                                   frame_range='KEYED', key_style='AUTO_CLAMPED')
-    our_time = time.perf_counter() - start
-    if profiler is not None:
-        profiler.disable()
-        profiler.dump_stats(args.profile)
-    restore()
-    assert result == {'FINISHED'}, result
-    ours, _ours_bone_deviation = measures(read_tracks(rig, original, names, compat, animation), frames, noisy, clean,
+
+    # Rounds, each on fresh copies of the capture: Butterworth (after the first), the I/O floor, ours.
+    rounds = []
+    for number in range(args.rounds):
+        if number:
+            bpy.data.actions.remove(butter_action)
+            butter_action, butter_time = run_butterworth(rig, original, compat, args)
+        floor_action = original.copy()
+        floor_time = io_floor(rig, floor_action, compat)
+        bpy.data.actions.remove(floor_action)
+        if number:
+            bpy.data.actions.remove(ours_action)
+        ours_action, our_time, phases = run_ours(rig, original, compat, api, playback, cutoff,
+                                                 args.profile if number == args.rounds - 1 else None)
+        rounds.append({"butter": butter_time, "ours": our_time, "floor": floor_time, "phases": phases})
+        print(f"round {number + 1}: ours {our_time:.3f} s, Butterworth {butter_time:.3f} s, ratio "
+              f"{our_time / butter_time:.2f}, floor {floor_time:.3f} s; ours: "
+              + ", ".join(f"{label.split(' (')[0]} {seconds:.3f}" for label, seconds in phases.items()), flush=True)
+    butter_time, our_time, floor_time = (float(np.median([r[key] for r in rounds]))
+                                         for key in ("butter", "ours", "floor"))
+    phases = {label: float(np.median([r["phases"].get(label, 0.0) for r in rounds])) for label in rounds[0]["phases"]}
+    ratio = float(np.median([r["ours"] / r["butter"] for r in rounds]))
+    ours, _ours_bone_deviation = measures(read_tracks(rig, ours_action, names, compat, animation), frames, noisy, clean,
                                           so3, fitting)
     keys = args.bones * 4 * args.frames
 
@@ -321,9 +363,9 @@ def main():
     for name in ours:
         fmt = "{:14.6f}" if name.startswith("norm") else "{:14.4g}"
         print(f"{name:22}" + fmt.format(ours[name]) + fmt.format(butter[name]))
-    ratio = our_time / butter_time
     print()
-    print(f"ratio ours / Butterworth: {ratio:.2f} (target ≤ 1.5); {keys / our_time / 1e6:.2f} M keys/s")
+    print(f"ratio ours / Butterworth: {ratio:.2f} (target ≤ 1.5; the median of {len(rounds)} rounds' ratios); "
+          f"{keys / our_time / 1e6:.2f} M keys/s")
     print(f"Blender's own part of any bake (read every key, write it back, update handles): {floor_time:.3f} s = "
           f"{floor_time / butter_time:.2f} × Butterworth's whole run; ours beyond it: {our_time - floor_time:.3f} s")
     print(f"\n{'phase':68}{'s':>8}{'share':>8}{'× Butterworth':>15}")
@@ -336,11 +378,13 @@ def main():
           f"({ours['mean sq ang acc']:.3e} vs {butter['mean sq ang acc']:.3e}) at max deviation "
           f"{ours['max dev °']:.3g}° vs {butter['max dev °']:.3g}°")
     if args.write_docs:
-        write_docs(args, bpy.app.version_string, cutoff, how, our_time, butter_time, floor_time, ours, butter, keys,
+        write_docs(args, bpy.app.version_string, cutoff, how, rounds, ratio, ours, butter, keys,
                    phases)
 
 
-def write_docs(args, blender, cutoff, how, our_time, butter_time, floor_time, ours, butter, keys, phases):
+def write_docs(args, blender, cutoff, how, rounds, ratio, ours, butter, keys, phases):
+    butter_time, our_time, floor_time = (float(np.median([r[key] for r in rounds]))
+                                         for key in ("butter", "ours", "floor"))
     name = "bench_rotations_sign_flips" if args.sign_flips else "bench_rotations"
     default = (args.bones, args.frames) == (100, 10_000)
     size = (f"{'default sizes' if default else ('--quick' if args.quick else 'custom')}: {args.bones} bones × "
@@ -372,8 +416,13 @@ def write_docs(args, blender, cutoff, how, our_time, butter_time, floor_time, ou
         else:
             rows.append([label, ours_value, theirs, ours_value / theirs])
     report.table(["", "Fit Rotations", "Butterworth (baseline)", "ratio"], rows)
-    report.headline(f"Fit Rotations end to end takes **{our_time / butter_time:.2f} ×** the time of Blender's "
-                    "Butterworth filter (the target is 1.5). Blender's own reading and writing of every key, which any "
+    report.paragraph("Each round, in seconds (the table above gives their medians):")
+    report.table(["round", "Fit Rotations", "Butterworth", "ratio", "I/O floor"],
+                 [[number + 1, r["ours"], r["butter"], r["ours"] / r["butter"], r["floor"]]
+                  for number, r in enumerate(rounds)])
+    report.headline(f"Fit Rotations end to end takes **{ratio:.2f} ×** the time of Blender's "
+                    f"Butterworth filter (the target is 1.5; the median of {len(rounds)} rounds, each running both on "
+                    "fresh copies of the capture, back to back). Blender's own reading and writing of every key, which any "
                     f"bake written from Python needs, takes {floor_time / butter_time:.2f} × Butterworth's time.")
     if args.sign_flips:
         report.headline(f"With sign-flipped keys, Butterworth's quaternion norms range over "
@@ -389,7 +438,7 @@ def write_docs(args, blender, cutoff, how, our_time, butter_time, floor_time, ou
             f"{ours['norm min']:.9f} … {ours['norm max']:.9f} (float32 keys), Butterworth's "
             f"{butter['norm min']:.4f} … {butter['norm max']:.4f}.")
     report.paragraph(
-        f"**Time.** Fit Rotations takes **{our_time / butter_time:.2f} ×** Butterworth's time "
+        f"**Time.** Fit Rotations takes **{ratio:.2f} ×** Butterworth's time "
         f"({keys / our_time / 1e6:.2f} million keys a second). Reading every key and writing it back with Blender's handle "
         f"update, the part of any bake written from Python that is Blender's own work, takes {fmt(floor_time)} s "
         f"here, {floor_time / butter_time:.2f} × Butterworth's whole run; Fit Rotations spends "
