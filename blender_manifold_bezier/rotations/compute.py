@@ -44,7 +44,7 @@ def compute(summary, progress=None):
         for start in range(0, len(members), TRACKS_PER_CALL):
             chunk = members[start : start + TRACKS_PER_CALL]
             _fit_rotations(chunk, settings)
-            for owner_plan, _keys in chunk:
+            for owner_plan in chunk:
                 if owner_plan.location is not None:
                     _fit_location(owner_plan, settings)
             done += len(chunk)
@@ -70,14 +70,13 @@ def _convert_keys(plans):
 
 
 def _groups(plans):
-    """Lists of (owner plan, key quaternions) whose rotations share their key and bake frames, spline and no rule of
-    their own."""
+    """Lists of owner plans whose rotations share their key and bake frames, spline and no rule of their own."""
     groups = {}
     for number, owner_plan in enumerate(plans):
         track = owner_plan.rotation
         key = ("own", number) if _special(track) else (track.key_frames.tobytes(), track.frames.tobytes(),
                                                        owner_plan.spline)
-        groups.setdefault(key, []).append((owner_plan, track.unit_keys))
+        groups.setdefault(key, []).append(owner_plan)
     return list(groups.values())
 
 
@@ -104,13 +103,14 @@ def _shape(settings, track, spline="natural"):
     )
 
 
-def _fit_rotations(chunk, settings):
-    """Fit the rotation tracks of ``chunk`` ((owner plan, key quaternions) pairs sharing key and bake frames and
-    shape) and measure their angular acceleration before and after."""
-    plans = [owner_plan for owner_plan, _keys in chunk]
+def _fit_rotations(plans, settings):
+    """Fit the rotation tracks of the owner plans ``plans`` (sharing key and bake frames and shape) and measure their
+    angular acceleration before and after."""
     first = plans[0].rotation
     shape = _shape(settings, first, plans[0].spline)
-    keys = np.stack([keys for _plan, keys in chunk])
+    keys = np.stack([p.rotation.unit_keys for p in plans])
+    for index, owner_plan in enumerate(plans):  # one copy of the keys (the tracks' own are freed for the fit)
+        owner_plan.rotation.unit_keys = keys[index]
     velocities = None
     if shape.fixed is not None:
         velocities = np.stack([_join_velocities(p.rotation, p.rotation_mode) for p in plans])

@@ -9,13 +9,18 @@ import numpy as np
 from .fitting import FRAME_TOLERANCE, merge_frames
 
 
-def read_keys(fcurve):
-    """(frames, values) float64 arrays of an F-curve's keyframes."""
+def read_keys(fcurve, frames_like=None):
+    """(frames, values) float64 arrays of an F-curve's keyframes, each contiguous (not views of one interleaved
+    array, so that keeping the frames does not keep the values); ``frames_like``: frames already read for another
+    channel, returned themselves when this channel's are the same (channels keyed together share one array)."""
     points = fcurve.keyframe_points
     buffer = np.empty(2 * len(points), dtype=np.float32)
     points.foreach_get("co", buffer)
-    co = buffer.astype(float).reshape(-1, 2)
-    return co[:, 0], co[:, 1]
+    co = buffer.reshape(-1, 2)
+    frames = co[:, 0].astype(float)
+    if frames_like is not None and np.array_equal(frames, frames_like):
+        frames = frames_like
+    return frames, co[:, 1].astype(float)
 
 
 class Channels:
@@ -27,7 +32,13 @@ class Channels:
         self.data_path = owner.data_path(prop)
         self.curves = [None if fcurves is None else fcurves.find(self.data_path, index=i) for i in range(count)]
         self.current = owner.current_value(prop)
-        self._keys = [None if fc is None else read_keys(fc) for fc in self.curves]
+        self._keys = []
+        frames = None
+        for fc in self.curves:
+            keys = None if fc is None else read_keys(fc, frames)
+            self._keys.append(keys)
+            if keys is not None:
+                frames = keys[0]
 
     @property
     def keyed(self):
