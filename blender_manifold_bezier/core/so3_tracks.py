@@ -15,7 +15,8 @@ there, undevelop, move each node by q ⊗ Exp. What differs is the formulation, 
 3. **Layout.** Quaternions (4, n, m) and vectors (3, n, m): components × time × tracks, each component a
    contiguous time-major (n, m) array, so that products of quaternions are products of contiguous arrays.
    Elementwise work runs in blocks of consecutive knots of about `BLOCK_NUMBERS` numbers a component, flattened to
-   1-D, with products accumulated in place so that a block's temporaries stay in cache.
+   1-D, with products accumulated in place so that a block's temporaries stay in cache. The results are returned
+   in this layout too, as views with the tracks first (`_by_blocks`).
 4. **Precision.** On long tracks (`FLOAT32_KEYS`), products of the float64 nodes (p_j* p_{j+1}, p_j* d_j) are
    float64, rounded to float32 for the logs, frames, development, undevelopment and velocities; the solve is
    float32 only while the smoothing is short (`shared_solve.solve_precision`), else float64; the update
