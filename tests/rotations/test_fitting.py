@@ -83,6 +83,31 @@ def test_angular_acceleration_of_a_known_motion():
     assert fitting.mean_square_angular_acceleration(quats, times) < 1e-20
 
 
+@pytest.mark.parametrize("block", [None, 30, 3])
+def test_mean_square_angular_acceleration_in_blocks_matches_scipy(monkeypatch, block):
+    """Measured in blocks of samples (a few, many, one sample a block), per track and with the steps given, it is
+    the central second difference of scipy's body rotation vectors, at non-uniform times, whatever the signs."""
+    if block is not None:
+        monkeypatch.setattr(fitting, "ACCELERATION_BLOCK", block)
+    rng = np.random.default_rng(7)
+    times = np.cumsum(rng.uniform(0.5, 1.5, size=200))
+    rotvecs = np.cumsum(rng.normal(scale=0.05, size=(3, 200, 3)), axis=1)
+    quats = Rotation.from_rotvec(rotvecs.reshape(-1, 3)).as_quat()[:, [3, 0, 1, 2]].reshape(3, 200, 4)
+    flipped = quats * np.where(rng.random((3, 200, 1)) < 0.3, -1.0, 1.0)
+    expected = []
+    for track in quats:
+        r = Rotation.from_quat(track[:, [1, 2, 3, 0]])
+        forward = (r[1:-1].inv() * r[2:]).as_rotvec() / np.diff(times)[1:, None]
+        backward = (r[:-2].inv() * r[1:-1]).as_rotvec() / np.diff(times)[:-1, None]
+        acc = 2.0 * (forward - backward) / (times[2:] - times[:-2])[:, None]
+        expected.append(np.mean(np.einsum("kd,kd->k", acc, acc)))
+    measured = fitting.mean_square_angular_acceleration(flipped, times)
+    assert measured == pytest.approx(expected, rel=1e-9)
+    steps = SO3().log(quats[:, :-1], quats[:, 1:])
+    assert fitting.mean_square_angular_acceleration(None, times, steps) == pytest.approx(expected, rel=1e-9)
+    assert fitting.mean_square_angular_acceleration(flipped[1], times) == pytest.approx(expected[1], rel=1e-9)
+
+
 def test_bake_frames_and_merge_frames():
     assert np.array_equal(fitting.bake_frames(1, 5, 1), [1, 2, 3, 4, 5])
     assert np.array_equal(fitting.bake_frames(1, 5.5, 2), [1, 3, 5, 5.5])
