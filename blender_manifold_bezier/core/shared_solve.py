@@ -27,9 +27,9 @@ F32_SOLVE_CONDITION = 200.0
 
 
 class Recurrence:
-    """z_i = b_i - c1_i z_{i-1} - c2_i z_{i-2} (i = 0..N-1, z_{-1} = z_{-2} = 0), in place along axis 1 of right-hand
-    sides (L, N, T), N = count · block, for fixed coefficients (count, block): blocked, each numpy step serving one
-    row of every block at once.
+    """z_i = b_i - c1_i z_{i-1} - c2_i z_{i-2} (i = 0..N-1, z_{-1} = z_{-2} = 0) for right-hand sides of N = count ·
+    block rows, for fixed coefficients (count, block): blocked, each numpy step serving one row of every block at
+    once (`_solve`; `SmoothingFactor.solve_curvature` holds the rows position-major).
 
     Inside block k the solution is its particular solution (zero entry state) plus G_k u_k, G_k (block, 2) being the
     block's response to its entry state u_k = (z_{kB-2}, z_{kB-1}); the G_k are made once with the coefficients.
@@ -41,12 +41,16 @@ class Recurrence:
         assert self.count * block == len(c1)
         self.c1 = np.asarray(c1, dtype=float).reshape(self.count, block)
         self.c2 = np.asarray(c2, dtype=float).reshape(self.count, block)
-        g = np.zeros((block + 2, 2, self.count))  # rows 0, 1: the entry state (position-major: contiguous steps)
+        # Blocks with the same coefficients (bit for bit) have the same response: on uniform knots all the blocks
+        # inside (the factor's rows are constant there), so only the few different ones are made.
+        kinds, kind = _distinct_rows(self.c1, self.c2)
+        g = np.zeros((block + 2, 2, len(kinds)))  # rows 0, 1: the entry state (position-major: contiguous steps)
         g[0, 0] = g[1, 1] = 1.0
+        c1, c2 = self.c1[kinds], self.c2[kinds]
         rows = block  # rows of the response made: past them it has decayed to zeros
         for t in range(block):
-            np.multiply(self.c1[:, t], g[t + 1], out=g[t + 2])
-            g[t + 2] += self.c2[:, t] * g[t]
+            np.multiply(c1[:, t], g[t + 1], out=g[t + 2])
+            g[t + 2] += c2[:, t] * g[t]
             np.negative(g[t + 2], out=g[t + 2])
             if t % 8 == 7 and np.abs(g[t + 1 : t + 3]).max() < 1e-20:  # decayed past float64's rounding: zeros on
                 rows = t + 1
@@ -54,7 +58,7 @@ class Recurrence:
         #: whether the response reaches the block's last rows (which carry its state into the next block)
         self.spans_block = rows == block
         self._size = np.abs(g[2 : rows + 2]).max(axis=(1, 2))
-        self.response = np.ascontiguousarray(g[2 : rows + 2].transpose(2, 0, 1))  # (count, rows, 2)
+        self.response = g[2 : rows + 2].transpose(2, 0, 1)[kind]  # (count, rows, 2)
         self._typed = {}
 
     def _coefficients(self, dtype):
@@ -67,26 +71,20 @@ class Recurrence:
             above = np.flatnonzero(self._size > 0.01 * np.finfo(dtype).eps)
             reach = int(above[-1]) + 1 if len(above) else 0
             last = response[:, -2:] if self.spans_block else np.zeros((self.count, 2, 2), dtype=dtype)
-            self._typed[dtype] = (c1, c2, response, last.tolist(), reach)
+            g0 = np.ascontiguousarray(response[:, :reach, 0].T)[:, None, :, None]  # (reach, 1, count, 1)
+            g1 = np.ascontiguousarray(response[:, :reach, 1].T)[:, None, :, None]
+            self._typed[dtype] = (c1, c2, (g0, g1), last.tolist(), reach)
         return self._typed[dtype]
 
-    def __call__(self, x):
-        """Solve in place for right-hand sides x (L, N, T) (any strides along N)."""
-        lead, _, trail = x.shape
-        z = x.reshape(lead, self.count, self.block, trail)
-        # Position-major, (block, L, count, T): each step of the recurrence reads one contiguous slab (in place, a
-        # step would read rows of T numbers every block·T numbers: slower for every T measured, 1 to 300, even with
-        # the two transpositions; with T = 1 a TLB miss a number).
-        w = np.ascontiguousarray(z.transpose(2, 0, 1, 3))
-        self._solve(w, lambda t: w[t])
-        z[...] = w.transpose(1, 2, 0, 3)
-        return x
-
     def _solve(self, z, step):
-        """The recurrence on z through the views step(t) (L, count, T): the rows t of every block."""
+        """The recurrence, in place, on right-hand sides held position-major, z (block, L, count, T), through the
+        views step(t) (L, count, T): the rows t of every block. (Position-major, each step of the recurrence reads
+        one contiguous slab; in the rows' own order a step would read rows of T numbers every block·T numbers,
+        slower for every T measured, 1 to 300, even with the two transpositions; with T = 1 a TLB miss a
+        number.)"""
         first = step(0)
         lead, _, trail = first.shape
-        c1, c2, response, last, reach = self._coefficients(first.dtype)
+        c1, c2, (g0, g1), last, reach = self._coefficients(first.dtype)
         tmp = np.empty(first.shape, dtype=first.dtype)
         for t in range(1, self.block):
             np.multiply(c1[t], step(t - 1), out=tmp)
@@ -102,8 +100,6 @@ class Recurrence:
             (g00, g01), (g10, g11) = last[k - 1]
             states[0, :, k] = before[:, k - 1] + g00 * u0 + g01 * u1
             states[1, :, k] = end[:, k - 1] + g10 * u0 + g11 * u1
-        g0 = np.ascontiguousarray(response[:, :reach, 0].T)[:, None, :, None]  # (reach, 1, count, 1)
-        g1 = np.ascontiguousarray(response[:, :reach, 1].T)[:, None, :, None]
         for t in range(reach):
             row = step(t)
             np.multiply(g0[t], states[0], out=tmp)
@@ -172,10 +168,42 @@ class SmoothingFactor:
         if self.size <= 0:
             return curvature
         total = self.count * self.block
-        self.forward(curvature[:, 1 : 1 + total])
-        curvature[:, 1 : 1 + self.size] *= self.typed(curvature.dtype)[2]
-        self.backward(curvature[:, total:0:-1])
+        # Both substitutions run on one position-major copy (see Recurrence.__call__): row q = k·block + t of the
+        # forward one is at [t, :, k]; the backward one, over the rows reversed (q'' = total - 1 - q, with the same
+        # blocks), finds row q'' at [block - 1 - t, :, count - 1 - k]: the copy with both axes flipped.
+        rows = curvature[:, 1 : 1 + total]
+        blocks = rows.reshape(rows.shape[0], self.count, self.block, rows.shape[2])
+        w = np.ascontiguousarray(blocks.transpose(2, 0, 1, 3))
+        self.forward._solve(w, lambda t: w[t])
+        w *= self._inverse_d_blocks(w.dtype)
+        flipped = w[::-1, :, ::-1]
+        self.backward._solve(flipped, lambda t: flipped[t])
+        blocks[...] = w.transpose(1, 2, 0, 3)
         return curvature
+
+    def _inverse_d_blocks(self, dtype):
+        """1/d of rows 1..n-2 (zero on the padding rows) in the substitutions' position-major layout (block, 1,
+        count, 1)."""
+        key = ("blocks", np.dtype(dtype))
+        if key not in self._typed:
+            padded = np.zeros(self.count * self.block)
+            padded[: self.size] = self.inverse_d
+            self._typed[key] = np.ascontiguousarray(
+                padded.reshape(self.count, self.block).T.astype(dtype))[:, None, :, None]
+        return self._typed[key]
+
+
+def _distinct_rows(c1, c2):
+    """(kinds, kind): indices of the distinct rows of the pair (c1, c2) (count, block) and, for every row, the
+    position in ``kinds`` of the row equal to it. Only rows equal to the middle one are recognized as repeats (on
+    uniform knots that is every row inside); the others count as distinct."""
+    middle = len(c1) // 2
+    same = np.all(c1 == c1[middle], axis=1) & np.all(c2 == c2[middle], axis=1)
+    same[middle] = True
+    kinds = np.concatenate(([middle], np.flatnonzero(~same)))
+    kind = np.zeros(len(c1), dtype=int)
+    kind[kinds[1:]] = np.arange(1, len(kinds))
+    return kinds, kind
 
 
 def _ldl_rows(a0, a1, a2, d1, d2, m1):
@@ -201,6 +229,9 @@ def _ldl(a0, a1, a2):
     (2-3 sweeps). O(n) work in O(√n) numpy steps a sweep instead of a Python step per knot. Sweep k makes chunk k
     exact, so `count` sweeps are exact whatever the contraction."""
     size = len(a0)
+    stationary = _ldl_stationary(a0, a1, a2)
+    if stationary is not None:
+        return stationary
     chunk = max(64, int(math.ceil(2.0 * math.sqrt(size))))
     count = -(-size // chunk)
     pad = count * chunk - size
@@ -224,6 +255,50 @@ def _ldl(a0, a1, a2):
         if moved <= 1e-14:  # then one more sweep from these states changes nothing
             break
     return tuple(x.T.reshape(-1)[:size] for x in (d, l1, l2))
+
+
+#: rows of the sequential LDLᵀ recurrence tried (in Python) before `_ldl_stationary` gives up, and the longest cycle
+#: of its state it looks for.
+STATIONARY_ROWS = 4096
+STATIONARY_PERIOD = 8
+
+
+def _ldl_stationary(a0, a1, a2):
+    """`_ldl` of a matrix whose rows are all the same from row 2 on (uniform knots; rows 0 and 1 only lack their
+    sub-diagonals), by the recurrence itself row by row until its state (d_i, d_i-1, l1_i) repeats bit for bit, the
+    state of p rows before (in float64 it settles on a fixed point or a short cycle in the last bits): from then on
+    the rows of the factor repeat with period p. The same values as running the recurrence over every row; None if
+    the rows differ or the state has not repeated within STATIONARY_ROWS rows (e.g. a very long smoothing length)."""
+    size = len(a0)
+    if size < 8 or not (np.all(a0[2:] == a0[2]) and np.all(a1[2:] == a1[2]) and np.all(a2[2:] == a2[2])):
+        return None
+    rows = min(size, STATIONARY_ROWS)
+    d, l1, l2 = [], [], []
+    d1, d2, m1 = 1.0, 1.0, 0.0  # before row 0 (whose a1, a2 are 0): any positive d, as in `_ldl`
+    for i, (b0, b1, b2) in enumerate(zip(a0[:rows].tolist(), a1[:rows].tolist(), a2[:rows].tolist())):
+        x2 = b2 / d2
+        x1 = (b1 - x2 * m1 * d2) / d1
+        di = b0 - x1 * x1 * d1 - x2 * x2 * d2
+        d.append(di)
+        l1.append(x1)
+        l2.append(x2)
+        d2, d1, m1 = d1, di, x1
+        if i < 4 + STATIONARY_PERIOD:
+            continue
+        for period in range(1, STATIONARY_PERIOD + 1):
+            if d[i - period] == di and d[i - 1 - period] == d2 and l1[i - period] == x1:
+                return tuple(_periodic_fill(np.array(x), size, period) for x in (d, l1, l2))
+    return None
+
+
+def _periodic_fill(head, size, period):
+    """head (k,) continued to `size` rows, each row after it equal to the row `period` before."""
+    out = np.empty(size)
+    out[: len(head)] = head
+    cycle = head[len(head) - period :]
+    tail = size - len(head)
+    out[len(head) :] = np.tile(cycle, -(-tail // period))[:tail]
+    return out
 
 
 def solve_precision(factor, bulk):

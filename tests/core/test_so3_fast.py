@@ -86,6 +86,39 @@ def test_shared_solve_equals_the_hermite_solver(n, lam, uniform):
         np.testing.assert_allclose(slopes[0], ref_slopes, rtol=0, atol=1e-9 * scale)
 
 
+@pytest.mark.parametrize("lam", [0.0, 0.3, 2.6, cutoff_lam(8), 520.0, 3e4])
+def test_uniform_knots_factor_equals_the_row_by_row_recurrence_bit_for_bit(lam):
+    """On uniform knots the LDLᵀ rows settle (on a fixed point or a cycle of a few rows in the last bits), and
+    `_ldl_stationary` repeats them from there: bit for bit the recurrence run over every row, at any length (at
+    long smoothing lengths they do not settle, and the general factorization agrees to rounding); the blocks of the
+    substitutions that repeat share one response, and the solve is unchanged."""
+    n = 6000
+    factor = shared_solve.SmoothingFactor(np.arange(float(n)), lam)
+    r_scale, q_scale = (1.0 / lam, 1.0) if lam > 1.0 else (1.0, lam)
+    size = n - 2
+    a0 = np.full(size, r_scale * 2.0 / 3.0 + q_scale * (lam > 0) * 6.0)
+    a1 = np.zeros(size)
+    a1[1:] = r_scale / 6.0 + q_scale * (lam > 0) * -4.0
+    a2 = np.zeros(size)
+    a2[2:] = q_scale * (lam > 0) * 1.0
+    stationary = shared_solve._ldl_stationary(a0, a1, a2)
+    row_by_row = shared_solve._ldl_rows(a0, a1, a2, 1.0, 1.0, 0.0)
+    if lam > 1e3:  # long smoothing lengths: the rounding keeps wandering, and the general factorization runs
+        assert stationary is None
+        np.testing.assert_allclose(factor.inverse_d, 1.0 / row_by_row[0] / lam, rtol=1e-13, atol=0)
+    else:  # the cutoffs of motion capture (8 to 30 keys) and interpolation
+        for fast, exact in zip(stationary, row_by_row):
+            assert np.array_equal(fast, exact)
+        np.testing.assert_array_equal(factor.inverse_d, 1.0 / stationary[0] / max(lam, 1.0))
+    steps = RNG.standard_normal((1, n - 1, 2))
+    _, slopes = shared_solve.solve_shared(factor, steps, np.float64)
+    reference = (hermite.smoothing_offsets_and_slopes(steps[0], np.ones(n - 1), lam)[1] if lam
+                 else hermite.natural_slopes(steps[0], np.ones(n - 1)))
+    np.testing.assert_allclose(slopes[0], reference, rtol=0, atol=1e-9 * (1.0 + lam * 1e-3))
+    # Rows that differ (non-uniform knots) or a state that does not settle soon: the general factorization.
+    assert shared_solve._ldl_stationary(a0 * (1.0 + 1e-9 * RNG.random(size)), a1, a2) is None
+
+
 def test_factorization_sweeps_equal_one_sweep_at_a_time():
     n = 50_000
     times = np.cumsum(RNG.uniform(0.5, 1.5, n))
