@@ -21,9 +21,12 @@ import math
 import numpy as np
 
 #: the solve runs in float32 while 48 lam / h_min⁴ (about a third of its condition number) is at most this, else in
-#: float64: the offsets e = -lam Q γ cancel more of γ's rounding as lam / h⁴ grows (measured on SO(3) motion: 3e-6°
-#: in float32 at lam = 2.6, h = 1, against 3e-4° at lam = 520).
-F32_SOLVE_CONDITION = 200.0
+#: float64: the offsets e = -lam Q γ cancel more of γ's rounding as lam / h⁴ grows. Measured on SO(3) motion (1°
+#: jitter, keys one frame apart, largest distance of a float32 fit to the float64 fixed point), float32 solve against
+#: float64: cutoff 9.3 frames (48 lam = 227) 2.7e-7° / 2.5e-7°, 4× faster motion 5.9e-6° / 5.7e-6°; cutoff 16
+#: (2018) 2.0e-6° / 6.6e-7°, 4× faster 1.6e-5° / 4.5e-6°; cutoff 30 (24 946) 4.3e-5° / 3.9e-6°, 4× faster 1.6e-4°
+#: / 6.2e-6°.
+F32_SOLVE_CONDITION = 2100.0
 
 
 class Recurrence:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import SO3, BezierSpline, Euclidean, clamped, fit, interpolate, quaternion, threads
+from ..core import SO3, BezierSpline, Euclidean, clamped, fit, interpolate, quaternion, so3_tracks, threads
 from . import modes as rotation_modes
 
 #: Key frames closer than this (frames) are one sample: channels keyed "on the same frame" may differ by float32
@@ -139,13 +139,21 @@ def mean_square_angular_acceleration(quats, times, steps=None):
     rows = max(1, ACCELERATION_BLOCK // (3 * max(int(np.prod(lead)), 1)))
     for a in range(0, k - 2, rows):  # the accelerations at samples a+1 .. b
         b = min(a + rows, k - 2)
-        if steps is None:
-            acc = angular_accelerations(source[..., a : b + 2, :], times[a : b + 2])
-        else:
-            acc = angular_accelerations(None, times[a : b + 2], steps[..., a : b + 1, :])
+        block = _steps_between(source[..., a : b + 2, :]) if steps is None else steps[..., a : b + 1, :]
+        acc = angular_accelerations(None, times[a : b + 2], block)
         total += np.einsum("...ki,...ki->...", acc, acc)
     out = total / (k - 2)
     return float(out) if out.ndim == 0 else out
+
+
+def _steps_between(quats):
+    """The body rotation vectors log(q_k, q_k+1) (..., k-1, 3) between consecutive unit quaternions (..., k, 4), in
+    the components-first layout of the core's SO(3) tracks (`so3_tracks`), whose products are a few times cheaper
+    than the general `SO3.log`."""
+    x = np.ascontiguousarray(np.moveaxis(quats, -1, 0))
+    r = so3_tracks.fold(so3_tracks.qconjmul(x[..., :-1], x[..., 1:]))
+    # (contiguous: the sums over each track then run in the same order whatever the number of tracks)
+    return np.ascontiguousarray(np.moveaxis(so3_tracks.log_and_half(r, want_half=False)[0], 0, -1))
 
 
 #: Consecutive keys closer than this (radians; scene units for locations) are one held pose, kept exactly constant.
