@@ -146,6 +146,7 @@ CASES = {  # (speed, cutoff period in keys, uniform keys)
     "D 4x speed, 30-key cutoff": (4.0, 30.0, True),
     "E non-uniform keys, 8-key cutoff": (1.0, 8.0, False),
     "F 2x speed, 16-key cutoff": (2.0, 16.0, True),
+    "G 4x speed, 16-key cutoff (the longest with a float32 solve)": (4.0, 16.0, True),
 }
 
 
@@ -159,6 +160,9 @@ def test_fit_is_within_1e4_degrees_of_the_fixed_point(case):
     spline = fit(M, noisy, times, lam=lam)
     nodes = nodes_of(spline)
     reference, velocities = fixed_point(noisy, times, lam)
+    if case[0] == "G":
+        factor = shared_solve.SmoothingFactor(times, lam)
+        assert shared_solve.solve_precision(factor, np.float32) == np.float32 and factor.condition > 2000
     assert degrees(nodes, reference).max() < 1e-4
     assert np.abs(spline._velocities - velocities).max() < 1e-5
     assert np.abs(np.linalg.norm(nodes, axis=-1) - 1.0).max() < 1e-7
