@@ -82,12 +82,15 @@ def _groups(plans):
 
 def _to_quaternions(values, mode, frames):
     """Unit quaternions of key values; a zero quaternion key is named by its frame."""
-    if mode == "QUATERNION":
-        norms = np.linalg.norm(values, axis=1)
-        bad = np.flatnonzero(~(norms >= 1e-12))
-        if len(bad):
-            raise ValueError(f"the key at frame {frames[bad[0]]:g} is a zero quaternion: it is not a rotation")
-    return rotation_modes.to_quaternions(values, mode)
+    try:
+        return rotation_modes.to_quaternions(values, mode)
+    except ValueError:
+        if mode == "QUATERNION":  # (the norms only on this path: converting whole captures is the usual case)
+            bad = np.flatnonzero(~(np.linalg.norm(values, axis=1) >= 1e-12))
+            if len(bad):
+                raise ValueError(f"the key at frame {frames[bad[0]]:g} is a zero quaternion: it is not a rotation") \
+                    from None
+        raise
 
 
 def _shape(settings, track, spline="natural"):
