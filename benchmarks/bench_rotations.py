@@ -15,7 +15,7 @@ shows what happens when it is).
    matches Butterworth's on the same bones (or given with --cutoff-period).
 3. manifold_bezier.fit_rotations (SMOOTH, REPLACE, every frame) runs end to end on all bones: reading the keys,
    fitting, baking and writing them back; its time is measured.
-4. --rounds times (default 3), each on fresh copies of the capture: Butterworth, the I/O floor, ours, back to back
+4. --rounds times (default 5), each on fresh copies of the capture: Butterworth, the I/O floor, ours, back to back
    (this machine's timings vary by tens of percent from run to run); medians are printed, and every round.
 
 Printed: both times and their ratio (ours / Butterworth; target ≤ 1.5), the time Blender itself needs to read every
@@ -62,7 +62,7 @@ def parse_args():
     parser.add_argument("--sign-flips", action="store_true", help="also flip the sign of 30%% of the keys")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="a small run: 10 bones × 2000 frames")
-    parser.add_argument("--rounds", type=int, default=3,
+    parser.add_argument("--rounds", type=int, default=5,
                         help="rounds of Butterworth and ours back to back, on fresh copies (medians are printed)")
     parser.add_argument("--profile", metavar="FILE", help="also write cProfile statistics of our last run to FILE")
     parser.add_argument("--write-docs", action="store_true",
