@@ -47,7 +47,10 @@ def mean_key_spacing(times):
 
 def merge_frames(frames):
     """Sorted unique frames, with frames closer than FRAME_TOLERANCE to the previous kept one dropped."""
-    frames = np.unique(np.asarray(frames, dtype=float))
+    frames = np.asarray(frames, dtype=float)
+    if len(frames) > 1 and np.all(np.diff(frames) > FRAME_TOLERANCE):  # the usual case: keys in order, apart
+        return frames.copy()
+    frames = np.unique(frames)
     if len(frames) < 2:
         return frames
     keep = np.concatenate(([True], np.diff(frames) > FRAME_TOLERANCE))
