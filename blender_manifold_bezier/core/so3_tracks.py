@@ -709,6 +709,7 @@ def _by_blocks(points, work):
     failed = set()
     arrays = [None, None, None]  # nodes, velocities, steps, (k, n, M)
     split = _block_count(m, n) > 1
+    lock = threading.Lock()
 
     def job(block):
         data, bad = _load(points, block)
@@ -716,13 +717,12 @@ def _by_blocks(points, work):
             failed.update(bad)
             return
         dots = np.empty((n - 1, data.shape[2]))
-        outputs = work(data, dots)
-        bad = outputs[4]
+        fitted, v, logs, counts, bad = work(data, dots)
         if _near_cut_locus(dots, 1.01).any():
             bad.add("points: unique geodesics")
         failed.update(bad)
-        passes[block] = outputs[3]
-        for index, x in enumerate(outputs[:3]):
+        passes[block] = counts
+        for index, x in enumerate((fitted, v, logs)):
             if not split:
                 arrays[index] = x
                 continue
@@ -731,7 +731,6 @@ def _by_blocks(points, work):
                     arrays[index] = np.empty(x.shape[:2] + (m,), dtype=x.dtype)
             arrays[index][:, :, block] = x
 
-    lock = threading.Lock()
     _run(job, m, n)
     if failed & {"points: finite", "points: unit"}:  # some block was not fitted: the caller raises the check's error
         arrays = [np.zeros((4, n, m)), np.zeros((3, n, m)), np.zeros((3, n - 1, m))]
