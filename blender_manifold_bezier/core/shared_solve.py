@@ -171,7 +171,7 @@ class SmoothingFactor:
         if self.size <= 0:
             return curvature
         total = self.count * self.block
-        # Both substitutions run on one position-major copy (see Recurrence.__call__): row q = k·block + t of the
+        # Both substitutions run on one position-major copy (see Recurrence._solve): row q = k·block + t of the
         # forward one is at [t, :, k]; the backward one, over the rows reversed (q'' = total - 1 - q, with the same
         # blocks), finds row q'' at [block - 1 - t, :, count - 1 - k]: the copy with both axes flipped.
         rows = curvature[:, 1 : 1 + total]
