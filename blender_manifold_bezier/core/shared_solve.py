@@ -130,22 +130,10 @@ class SmoothingFactor:
         self.condition = 48.0 * lam / h.min() ** 4 if lam > 0 else 6.0 * h.max() / h.min()
         if size <= 0:
             return
-        hl, hr = h[:-1], h[1:]
-        # For lam > 1 the matrix factored is (R + lam QᵀQ) / lam (the same L, D / lam): nothing overflows, and as
-        # lam / h³ grows it tends to QᵀQ, which is definite (the limit is the projection onto the least-squares
-        # line), so its condition stays bounded; 1/D then takes the 1/lam back.
-        r_scale, q_scale = (1.0 / lam, 1.0) if lam > 1.0 else (1.0, lam)
-        a0 = r_scale * (hl + hr) / 3.0  # R
-        a1 = np.zeros(size)
-        a1[1:] = r_scale * h[1:-1] / 6.0  # A[i, i-1]
-        a2 = np.zeros(size)
-        if lam > 0.0:
-            # Column j of Q (n × (n-2)): 1/h_{j-1}, -1/h_{j-1} - 1/h_j, 1/h_j at rows j-1, j, j+1.
-            u, c, w = 1.0 / hl, -1.0 / hl - 1.0 / hr, 1.0 / hr
-            a0 = a0 + q_scale * (u * u + c * c + w * w)
-            a1[1:] += q_scale * (c[:-1] * u[1:] + w[:-1] * c[1:])
-            a2[2:] = q_scale * w[:-2] * u[2:]
-        d, l1, l2 = _ldl(a0, a1, a2)
+        factor = None
+        if h.max() == h.min():  # uniform knots: the matrix's rows, and soon the factor's, repeat (`_ldl_stationary`)
+            factor = _ldl_stationary(*_matrix(h[: STATIONARY_ROWS + 1], lam), size=size)
+        d, l1, l2 = factor if factor is not None else _ldl(*_matrix(h, lam))
         total = self.count * self.block
         self.inverse_d = 1.0 / d / max(lam, 1.0)
         f1, f2 = np.zeros(total), np.zeros(total)
@@ -196,6 +184,29 @@ class SmoothingFactor:
         return self._typed[key]
 
 
+def _matrix(h, lam):
+    """The system's pentadiagonal matrix for knot spacings h (n-1,): its diagonal a0, sub-diagonals a1 (A[i, i-1])
+    and a2 (A[i, i-2]), (n-2,) each.
+
+    For lam > 1 the matrix is (R + lam QᵀQ) / lam (the same L, D / lam): nothing overflows, and as lam / h³ grows it
+    tends to QᵀQ, which is definite (the limit is the projection onto the least-squares line), so its condition stays
+    bounded; 1/D then takes the 1/lam back."""
+    size = len(h) - 1
+    hl, hr = h[:-1], h[1:]
+    r_scale, q_scale = (1.0 / lam, 1.0) if lam > 1.0 else (1.0, lam)
+    a0 = r_scale * (hl + hr) / 3.0  # R
+    a1 = np.zeros(size)
+    a1[1:] = r_scale * h[1:-1] / 6.0
+    a2 = np.zeros(size)
+    if lam > 0.0:
+        # Column j of Q (n × (n-2)): 1/h_{j-1}, -1/h_{j-1} - 1/h_j, 1/h_j at rows j-1, j, j+1.
+        u, c, w = 1.0 / hl, -1.0 / hl - 1.0 / hr, 1.0 / hr
+        a0 = a0 + q_scale * (u * u + c * c + w * w)
+        a1[1:] += q_scale * (c[:-1] * u[1:] + w[:-1] * c[1:])
+        a2[2:] = q_scale * w[:-2] * u[2:]
+    return a0, a1, a2
+
+
 def _distinct_rows(c1, c2):
     """(kinds, kind): indices of the distinct rows of the pair (c1, c2) (count, block) and, for every row, the
     position in ``kinds`` of the row equal to it. Only rows equal to the middle one are recognized as repeats (on
@@ -232,9 +243,6 @@ def _ldl(a0, a1, a2):
     (2-3 sweeps). O(n) work in O(√n) numpy steps a sweep instead of a Python step per knot. Sweep k makes chunk k
     exact, so `count` sweeps are exact whatever the contraction."""
     size = len(a0)
-    stationary = _ldl_stationary(a0, a1, a2)
-    if stationary is not None:
-        return stationary
     chunk = max(64, int(math.ceil(2.0 * math.sqrt(size))))
     count = -(-size // chunk)
     pad = count * chunk - size
@@ -266,16 +274,17 @@ STATIONARY_ROWS = 4096
 STATIONARY_PERIOD = 8
 
 
-def _ldl_stationary(a0, a1, a2):
+def _ldl_stationary(a0, a1, a2, size=None):
     """`_ldl` of a matrix whose rows are all the same from row 2 on (uniform knots; rows 0 and 1 only lack their
     sub-diagonals), by the recurrence itself row by row until its state (d_i, d_i-1, l1_i) repeats bit for bit, the
     state of p rows before (in float64 it settles on a fixed point or a short cycle in the last bits): from then on
     the rows of the factor repeat with period p. The same values as running the recurrence over every row; None if
-    the rows differ or the state has not repeated within STATIONARY_ROWS rows (e.g. a very long smoothing length)."""
-    size = len(a0)
+    the rows differ or the state has not repeated within STATIONARY_ROWS rows (e.g. a very long smoothing length).
+    ``size``: the matrix's size when (a0, a1, a2) are only its first rows (default: their length)."""
+    size = len(a0) if size is None else size
     if size < 8 or not (np.all(a0[2:] == a0[2]) and np.all(a1[2:] == a1[2]) and np.all(a2[2:] == a2[2])):
         return None
-    rows = min(size, STATIONARY_ROWS)
+    rows = min(size, len(a0), STATIONARY_ROWS)
     d, l1, l2 = [], [], []
     d1, d2, m1 = 1.0, 1.0, 0.0  # before row 0 (whose a1, a2 are 0): any positive d, as in `_ldl`
     for i, (b0, b1, b2) in enumerate(zip(a0[:rows].tolist(), a1[:rows].tolist(), a2[:rows].tolist())):
