@@ -61,22 +61,24 @@ class Recurrence:
         #: whether the response reaches the block's last rows (which carry its state into the next block)
         self.spans_block = rows == block
         self._size = np.abs(g[2 : rows + 2]).max(axis=(1, 2))
-        self.response = g[2 : rows + 2].transpose(2, 0, 1)[kind]  # (count, rows, 2)
+        self._responses = g[2 : rows + 2]  # (rows, 2, kinds): each kind's response to each entry value
+        self._kind = kind  # (count,): each block's kind
         self._typed = {}
 
     def _coefficients(self, dtype):
         if dtype not in self._typed:
             c1 = np.ascontiguousarray(self.c1.T.astype(dtype))[:, None, :, None]  # (block, 1, count, 1)
             c2 = np.ascontiguousarray(self.c2.T.astype(dtype))[:, None, :, None]
-            response = self.response.astype(dtype)
+            response = self._responses.astype(dtype)
             # Rows beyond which every block's response is below 1% of the rounding of its entry state (responses
             # decay geometrically, about exp(-1/(√2 ℓ)) a row for a smoothing length of ℓ knots): not corrected.
             above = np.flatnonzero(self._size > 0.01 * np.finfo(dtype).eps)
             reach = int(above[-1]) + 1 if len(above) else 0
-            last = response[:, -2:] if self.spans_block else np.zeros((self.count, 2, 2), dtype=dtype)
-            g0 = np.ascontiguousarray(response[:, :reach, 0].T)[:, None, :, None]  # (reach, 1, count, 1)
-            g1 = np.ascontiguousarray(response[:, :reach, 1].T)[:, None, :, None]
-            self._typed[dtype] = (c1, c2, (g0, g1), last.tolist(), reach)
+            # the last two rows of each block's response (row, entry), which carry its entry state into the next
+            last = response[-2:].transpose(2, 0, 1)[self._kind].tolist() if self.spans_block else None
+            g0 = np.ascontiguousarray(response[:reach, 0][:, self._kind])[:, None, :, None]  # (reach, 1, count, 1)
+            g1 = np.ascontiguousarray(response[:reach, 1][:, self._kind])[:, None, :, None]
+            self._typed[dtype] = (c1, c2, (g0, g1), last, reach)
         return self._typed[dtype]
 
     def _solve(self, z, step):
@@ -98,11 +100,15 @@ class Recurrence:
                 row -= tmp
         states = np.zeros((2, lead, self.count, trail), dtype=first.dtype)
         before, end = step(self.block - 2), step(self.block - 1)
-        for k in range(1, self.count):
-            u0, u1 = states[0, :, k - 1], states[1, :, k - 1]
-            (g00, g01), (g10, g11) = last[k - 1]
-            states[0, :, k] = before[:, k - 1] + g00 * u0 + g01 * u1
-            states[1, :, k] = end[:, k - 1] + g10 * u0 + g11 * u1
+        if self.spans_block:  # each block's entry state carries into the next one's
+            for k in range(1, self.count):
+                u0, u1 = states[0, :, k - 1], states[1, :, k - 1]
+                (g00, g01), (g10, g11) = last[k - 1]
+                states[0, :, k] = before[:, k - 1] + g00 * u0 + g01 * u1
+                states[1, :, k] = end[:, k - 1] + g10 * u0 + g11 * u1
+        else:  # the responses have decayed within their blocks: each entry state is the block before's own end
+            states[0, :, 1:] = before[:, :-1]
+            states[1, :, 1:] = end[:, :-1]
         for t in range(reach):
             row = step(t)
             np.multiply(g0[t], states[0], out=tmp)
@@ -123,16 +129,16 @@ class SmoothingFactor:
         self.n = n = len(times)
         self.size = size = n - 2
         self._typed = {}
-        self.block = max(8, int(math.ceil(1.3 * math.sqrt(max(size, 1)))))
+        self.condition = 48.0 * lam / h.min() ** 4 if lam > 0 else 6.0 * h.max() / h.min()
+        factor = None
+        if size > 0 and h.max() == h.min():  # uniform knots: the rows of the matrix and soon of the factor repeat
+            factor = _ldl_stationary(*_matrix(h[: STATIONARY_ROWS + 1], lam), size=size)
+        self.block = _block_size(size, factor)
         self.count = max(1, -(-size // self.block))
         self.rows = 1 + self.count * self.block + 1  # γ_0, the blocks (interior + padding), a spare zero row
         self.rows = max(self.rows, n)
-        self.condition = 48.0 * lam / h.min() ** 4 if lam > 0 else 6.0 * h.max() / h.min()
         if size <= 0:
             return
-        factor = None
-        if h.max() == h.min():  # uniform knots: the matrix's rows, and soon the factor's, repeat (`_ldl_stationary`)
-            factor = _ldl_stationary(*_matrix(h[: STATIONARY_ROWS + 1], lam), size=size)
         d, l1, l2 = factor if factor is not None else _ldl(*_matrix(h, lam))
         total = self.count * self.block
         self.inverse_d = 1.0 / d / max(lam, 1.0)
@@ -182,6 +188,28 @@ class SmoothingFactor:
             self._typed[key] = np.ascontiguousarray(
                 padded.reshape(self.count, self.block).T.astype(dtype))[:, None, :, None]
         return self._typed[key]
+
+
+#: rows per block of the substitutions beyond the rows in which a block's response to its entry state decays.
+BLOCK_MARGIN = 16
+
+
+def _block_size(size, stationary=None):
+    """Rows per block of the substitutions for `size` unknowns: 1.3 √size (the Python steps along a block and across
+    the blocks balance), or, with the ``stationary`` factor of uniform knots (d, l1, l2), the rows its response takes
+    to decay below 1e-20 (plus BLOCK_MARGIN) when that is fewer: the blocks are then independent but for one
+    vectorized shift of their end states (`Recurrence._solve`), and every Python step along a block serves more
+    rows."""
+    block = max(8, int(math.ceil(1.3 * math.sqrt(max(size, 1)))))
+    if stationary is None or size <= 0:
+        return block
+    l1, l2 = float(stationary[1][-1]), float(stationary[2][-1])
+    z = [(1.0, 0.0), (0.0, 1.0)]  # the responses to the two entry values, (z_{t-2}, z_{t-1})
+    for t in range(block):
+        z = [(b, -l1 * b - l2 * a) for a, b in z]
+        if max(abs(v) for pair in z for v in pair) < 1e-20:
+            return max(8, -(-(t + 1 + BLOCK_MARGIN) // 8) * 8)
+    return block
 
 
 def _matrix(h, lam):
