@@ -56,6 +56,10 @@ CHUNK = 32
 #: keys (tracks × points) per block of tracks at most (bounds the buffers); there are at least as many blocks as
 #: worker threads.
 TRACK_KEYS = 1_000_000
+#: keys per worker thread at least: on smaller blocks a second thread costs more than it saves (measured on 2 CPUs,
+#: the fit on two threads against one: 20 tracks × 2000 keys 0.47 × the speed, 10 × 10 000 0.79 ×, 20 × 10 000
+#: 0.97 ×, 50 × 10 000 1.18 ×, 2 × 100 000 1.48 ×).
+THREAD_MIN_KEYS = 100_000
 #: target distance (radians, the largest over a track) to the passes' fixed point. It is predicted as
 #: change × ρ / (1 - ρ) from the last node change, ρ being the contraction ratio estimated as RHO_FACTORS[0] times
 #: the ratio of the second pass's change to the first's (the first pass starts from the data, so this ratio
@@ -671,15 +675,20 @@ def _tracks_of(points, times):
     return points.reshape((-1, n, 4)), points.shape[:-2], times
 
 
+def _workers(m, n):
+    """Worker threads for M = m tracks of n keys: one per THREAD_MIN_KEYS keys at most."""
+    return threads.workers(min(m, max(1, (m * n) // THREAD_MIN_KEYS)))
+
+
 def _block_count(m, n):
     """Blocks of tracks for M = m tracks of n keys: at least one per worker thread, at most TRACK_KEYS keys each."""
-    return min(m, max(threads.workers(m), math.ceil(m * n / TRACK_KEYS)))
+    return min(m, max(_workers(m, n), math.ceil(m * n / TRACK_KEYS)))
 
 
 def _run(job, m, n):
     """job(block) for slices of consecutive tracks of M = m tracks of n keys: at least one block per worker
     thread, at most TRACK_KEYS keys a block."""
-    workers = threads.workers(m)
+    workers = _workers(m, n)
     count = _block_count(m, n)
     bounds = np.linspace(0, m, count + 1).astype(int)
     numbers = THREAD_BLOCK_NUMBERS if workers > 1 else BLOCK_NUMBERS

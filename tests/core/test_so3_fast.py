@@ -211,6 +211,22 @@ def test_interpolate_equals_the_3x3_construction():
     np.testing.assert_allclose(spline.node_steps(), logs, rtol=0, atol=1e-14)
 
 
+def test_only_large_batches_are_split_among_threads(monkeypatch):
+    """Blocks of fewer than THREAD_MIN_KEYS keys are fitted on the calling thread (a second thread would cost more
+    than it saves); a batch of twice that many keys is split in two."""
+    monkeypatch.setattr(threads, "THREADS", 2)
+    sizes = []
+    original = so3_tracks._fit_block
+    monkeypatch.setattr(so3_tracks, "_fit_block", lambda data, *a: sizes.append(data.shape[2]) or original(data, *a))
+    _, noisy = mocap(20, 10_000)
+    times = np.arange(10_000.0)
+    fit(M, noisy[:8], times, lam=cutoff_lam(8))
+    assert sizes == [8]
+    sizes.clear()
+    fit(M, noisy, times, lam=cutoff_lam(8))
+    assert sizes == [10, 10]
+
+
 @pytest.mark.parametrize("build", ["fit", "interpolate"])
 def test_bit_identical_across_threads_and_batches(build, monkeypatch):
     _, noisy = mocap(6, 3000, speed=2.0)
@@ -220,6 +236,7 @@ def test_bit_identical_across_threads_and_batches(build, monkeypatch):
     serial = make(noisy)
     monkeypatch.setattr(threads, "THREADS", 3)
     monkeypatch.setattr(so3_tracks, "TRACK_KEYS", 5000)  # blocks of one or two tracks
+    monkeypatch.setattr(so3_tracks, "THREAD_MIN_KEYS", 1)  # each on a thread
     threaded = make(noisy)
     assert np.array_equal(nodes_of(threaded), nodes_of(serial))
     assert np.array_equal(threaded._velocities, serial._velocities)

@@ -132,6 +132,7 @@ def test_threads_give_identical_results(monkeypatch):
 
     M, points = _tracks("so3", (5,), 40)
     monkeypatch.setattr(so3_tracks, "TRACK_KEYS", 2 * 40)  # two tracks a block
+    monkeypatch.setattr(so3_tracks, "THREAD_MIN_KEYS", 1)  # each block on a thread, however small
     monkeypatch.setattr(threads, "THREADS", 1)
     serial = fit(M, points, lam=2.0)
     monkeypatch.setattr(threads, "THREADS", 3)
