@@ -635,6 +635,7 @@ def _fit_block(data, factor, bulk, solve_dtype, tol, max_passes, first_dots):
         active = active[keep]
         current = np.ascontiguousarray(moved[:, :, keep])
         work = Tracks(np.ascontiguousarray(data[:, :, active]), factor, bulk, solve_dtype)
+    del work, current  # (their buffers are free for the final checks)
     logs, failed = final_checks(nodes, velocities, factor.h)
     return nodes, velocities, logs, counts, failed
 
