@@ -113,7 +113,7 @@ def angular_accelerations(quats, times, steps=None):
         quats = np.asarray(quats, dtype=float)
         if quats.shape[-2] < 3:
             return np.zeros(quats.shape[:-2] + (0, 3))
-        steps = _SO3.log(quats[..., :-1, :], quats[..., 1:, :])
+        steps = _steps_between(quats)
     elif steps.shape[-2] < 2:
         return np.zeros(steps.shape[:-2] + (0, 3))
     h = np.diff(times)[:, None]
@@ -142,8 +142,10 @@ def mean_square_angular_acceleration(quats, times, steps=None):
     rows = max(1, ACCELERATION_BLOCK // (3 * max(int(np.prod(lead)), 1)))
     for a in range(0, k - 2, rows):  # the accelerations at samples a+1 .. b
         b = min(a + rows, k - 2)
-        block = _steps_between(source[..., a : b + 2, :]) if steps is None else steps[..., a : b + 1, :]
-        acc = angular_accelerations(None, times[a : b + 2], block)
+        if steps is None:
+            acc = angular_accelerations(source[..., a : b + 2, :], times[a : b + 2])
+        else:
+            acc = angular_accelerations(None, times[a : b + 2], steps[..., a : b + 1, :])
         total += np.einsum("...ki,...ki->...", acc, acc)
     out = total / (k - 2)
     return float(out) if out.ndim == 0 else out
@@ -381,7 +383,7 @@ def _fit_rotation_block(times, quats, frames, shape, lam, modes, references, wha
                                               tangents="NATURAL" if lazy else None),
                     len(quats), whats)
     # On the knots the spline is its nodes (exactly: every evaluation passes through them); taken as they are.
-    baked = np.moveaxis(spline._nodes, 0, -2) if on_keys else spline(frames)
+    baked = _nodes_of(spline) if on_keys else spline(frames)
     inside = _inside(times, frames)
     # Mocap baked on its own key frames (the usual case): the spline at the keys is already sampled.
     if shape.deviations:
@@ -419,6 +421,11 @@ def _fit_rotation_block(times, quats, frames, shape, lam, modes, references, wha
     return results
 
 
+def _nodes_of(spline):
+    """The spline's nodes (..., n, 4), a view (what it evaluates to on its knots)."""
+    return np.moveaxis(spline._nodes, 0, -2)
+
+
 def _segment_midpoints(spline):
     """The spline halfway along each segment (..., n-1, 4): geodesic De Casteljau at s = ½, where every geodesic
     point is the normalized sum of two sign-aligned unit quaternions (what `BezierSpline` evaluates there, without
@@ -427,7 +434,7 @@ def _segment_midpoints(spline):
         cps = spline.control_points
         p0, p1, p2, p3 = (cps[..., i, :] for i in range(4))
     else:  # a velocity-form spline: its inner control points, without forming the control polygon
-        nodes = np.moveaxis(spline._nodes, 0, -2)
+        nodes = _nodes_of(spline)
         third = (np.diff(spline.times) / 3.0)[:, None]
         p0, p3 = nodes[..., :-1, :], nodes[..., 1:, :]
         p1 = _SO3.exp(p0, third * spline._velocities[..., :-1, :])
@@ -451,7 +458,7 @@ def _on_segments(spline, segment, s, clamp=False):
     if getattr(spline, "_control_points", None) is not None:
         cps = spline.control_points[..., used, :, :]
     else:
-        nodes = np.moveaxis(spline._nodes, 0, -2)
+        nodes = _nodes_of(spline)
         third = (np.diff(spline.times)[used] / 3.0)[:, None]
         if clamp:
             ends = np.concatenate((used, used + 1))
