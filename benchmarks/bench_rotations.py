@@ -233,14 +233,23 @@ def timing_phases(api, playback):
     return times, restore
 
 
+def fresh_copy(rig, original, name, compat):
+    """A copy of ``original`` named ``name``, assigned to the rig, with the scene evaluated, so that a run timed
+    next pays for none of this."""
+    import bpy
+
+    action = original.copy()
+    action.name = name
+    compat.assign_action(rig, action, compat.slot_identifier(rig))
+    bpy.context.view_layer.update()
+    return action
+
+
 def run_butterworth(rig, original, compat, args):
     """graph.butterworth_smooth on a fresh copy of ``original``, assigned to the rig: (the copy, seconds)."""
     import bpy
 
-    action = original.copy()
-    action.name = "Mocap.butterworth"
-    compat.assign_action(rig, action, compat.slot_identifier(rig))
-    bpy.context.view_layer.update()
+    action = fresh_copy(rig, original, "Mocap.butterworth", compat)
     with bpy.context.temp_override(**graph_editor_override()):
         bpy.ops.graph.select_all(action='SELECT')
         start = time.perf_counter()
@@ -257,12 +266,7 @@ def run_ours(rig, original, compat, api, playback, cutoff, profile=None):
     run go to that file."""
     import bpy
 
-    action = original.copy()
-    action.name = "Mocap.ours"
-    compat.assign_action(rig, action, compat.slot_identifier(rig))
-    # The scene changes made here (the action reassigned) are evaluated now, not inside the timed run, as for
-    # Butterworth's.
-    bpy.context.view_layer.update()
+    action = fresh_copy(rig, original, "Mocap.ours", compat)
     phases, restore = timing_phases(api, playback)
     profiler = None
     if profile:
