@@ -222,16 +222,17 @@ def test_more_tolerance_never_more_keys():
 
 @pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "AXIS_ANGLE"])
 def test_minimax_passes_take_fewer_keys_within_the_tolerance(mode):
-    """Reweighted refits (fitting.MINIMAX_PASSES, off by default) keep the tolerance as stored and played, never
-    take more keys than the least-squares fit on a jittery capture, and still take fewer keys as the tolerance
+    """Reweighted refits (fitting.MINIMAX_PASSES, one by default) keep the tolerance as stored and played, take
+    fewer keys than the plain least-squares fit on a jittery capture, and still take fewer keys as the tolerance
     grows."""
     frames = np.arange(1.0, 401.0)
     q = smooth_quaternions(frames, seed=11, jitter=math.radians(0.05))
     values = modes.from_unit_quaternions(modes.sign_continuous(q), mode)
     tolerance = math.radians(0.1)
-    plain, _prob = simplify(mode, frames, values, tolerance)
-    assert fitting.MINIMAX_PASSES == 0
-    assert len(simplify(mode, frames, values, tolerance, minimax_passes=0)[0].key_frames) == len(plain.key_frames)
+    plain, _prob = simplify(mode, frames, values, tolerance, minimax_passes=0)
+    assert fitting.MINIMAX_PASSES == 1
+    assert len(simplify(mode, frames, values, tolerance)[0].key_frames) == \
+        len(simplify(mode, frames, values, tolerance, minimax_passes=1)[0].key_frames)
     minimax, _prob = simplify(mode, frames, values, tolerance, minimax_passes=3)
     assert minimax.max_error <= tolerance and minimax.failed_segments == 0
     assert len(minimax.key_frames) < len(plain.key_frames)
@@ -283,9 +284,9 @@ def test_cost_grows_about_linearly_with_frames():
         counted = []
         original = fitting._Batch.within
 
-        def counting(self, track, idx, seg, starts, values):
+        def counting(self, track, idx, seg, starts, values, *more, **options):
             counted.append(len(idx))
-            return original(self, track, idx, seg, starts, values)
+            return original(self, track, idx, seg, starts, values, *more, **options)
 
         fitting._Batch.within = counting
         try:
@@ -337,3 +338,34 @@ def test_sparse_result_keeps_forced_keys():
     assert set(keyed) <= set(result.key_frames)
     assert result.max_error <= math.radians(0.05)
     assert len(result.key_frames) < 40
+    # the forced keys keep the target's values exactly (the others' values are fitted)
+    for channel, keys in enumerate(result.channels):
+        at = np.isin(keys.frames, keyed)
+        assert np.array_equal(keys.values[at], target[np.isin(samples, keyed), channel])
+
+
+@pytest.mark.parametrize("mode", ["QUATERNION", "XYZ", "AXIS_ANGLE"])
+def test_fitted_key_values_take_fewer_keys_within_the_tolerance(mode, monkeypatch):
+    """Fitting the values of the keys that are not forced (fitting.FIT_END_VALUES) takes fewer keys than keeping
+    the target's values on jittery captures (three clips together: on one the counts may tie), keeps the tolerance
+    as stored and played (measured from the written keys and handles), keeps the first and last keys' values, and
+    the key values it chose are within the tolerance of the target at their frames."""
+    frames = np.arange(1.0, 601.0)
+    tolerance = math.radians(0.1)
+    counts = {False: 0, True: 0}
+    for seed in (21, 22, 23):
+        q = smooth_quaternions(frames, seed=seed, jitter=math.radians(0.05))
+        values = modes.from_unit_quaternions(modes.sign_continuous(q), mode)
+        for fitted in (False, True):
+            monkeypatch.setattr(fitting, "FIT_END_VALUES", fitted)
+            result, prob = simplify(mode, frames, values, tolerance, minimax_passes=0)
+            assert result.max_error <= tolerance and result.failed_segments == 0
+            counts[fitted] += len(result.key_frames)
+            key_values = np.stack([c.values for c in result.channels], axis=1)
+            rows = np.searchsorted(prob.samples, result.key_frames)
+            at_target = np.all(key_values == prob.target[rows], axis=1)
+            assert at_target[0] and at_target[-1]
+            assert at_target.all() != fitted  # fitted: some keys moved off the target's values
+            angle = compute.angles(modes.to_quaternions(key_values, mode), prob.quats[rows])
+            assert angle.max() <= tolerance
+    assert counts[True] < counts[False], counts

@@ -225,7 +225,7 @@ def channel_keys(prob, segments, channel):
     """(frames, values, left, right, aligned) of one channel from the chosen segments."""
     keys = prob.candidates[segments.keys]
     frames = prob.samples[keys]
-    values = prob.target[keys, channel]
+    values = segments.values[:, channel]
     span = np.diff(frames)
     third = span / 3.0
     p1, p2 = segments.p1[:, channel], segments.p2[:, channel]

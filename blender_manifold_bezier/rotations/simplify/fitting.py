@@ -5,7 +5,8 @@ A track is a target sampled at check times (every frame, sub-frames and the orig
 ``target`` (M, C) in the owner's rotation mode (then location, if included), and the target rotations as unit
 quaternions. Keys may only sit on candidate frames (a subset of the check times). Between two keys every channel is
 a cubic Bézier whose handles sit a third of the way to the neighbouring key in time, so x(u) is linear and the
-curve is a plain cubic in time; its two inner control values are the unknowns.
+curve is a plain cubic in time; its two inner control values and, where the end key is not forced, the end key's
+value are the unknowns.
 
 **Greedy forward segmentation.** From the current key a, the end b of the segment grows by doubling (starting at the
 previous segment's length) and is then bisected between the last end that fits and the first that does not; the
@@ -13,16 +14,21 @@ longest end found is kept and the next segment starts there. Each trial costs it
 frames takes O(log L) trials, so a track costs O(n log n) in its frames. All tracks advance together: every trial
 step evaluates one trial segment of every unfinished track in one vectorized pass over their samples.
 
-**Handles: free where they must be, aligned wherever that costs no key.** The key values are the target's. In the
-search each segment's two inner control values per channel are the least-squares best ones for the segment, in
-closed form (a 2 × 2 system, the same matrix for every channel), so a key's two handles need not share a slope.
-Then `_align` gives each interior key one slope per channel for both handles (Blender's Aligned handles, C¹) where
-both segments next to it still play within the tolerance. A loop (Cycles) uses one seam slope at its first and last
+**Key values and handles.** Forced keys (a track's ends, holds, the keys Sparse keeps) have the target's values;
+every other key's value is fitted with the segment that ends there (`FIT_END_VALUES`), drawn towards the target's
+by `END_PULL`, and the next segment starts from it. In the search each segment's inner control values (and that end
+value) per channel are the least-squares best ones for the segment, in closed form (a 2 × 2 or 3 × 3 system, the
+same matrix for every channel), so a key's two handles need not share a slope. The check below is what keeps the
+tolerance, key values included.
+
+**Handles aligned wherever that costs no key.** After the search `_align` gives each interior key one slope per
+channel for both handles (Blender's Aligned handles, C¹) where both segments next to it still play within the
+tolerance. A loop (Cycles) uses one seam slope at its first and last
 key. Holds (constant stretches of a channel group) are exact: the stretch is one flat segment, its ends are keys
 with flat handles. (Requiring C¹ during the search, each segment inheriting its start slope, took 1.6 to 2.6 times
 the keys on captures: the error of each inherited slope propagates into the next segment.)
 
-**Minimax refits (off by default).** With ``MINIMAX_PASSES`` > 0, a trial that the least-squares fit does not
+**Minimax refits (one by default).** With ``MINIMAX_PASSES`` > 0, a trial that the least-squares fit does not
 keep within the tolerance is refitted up to that many times with weights that grow where its error is largest
 (Lawson's iteration towards the smallest largest error), and fits if one of them does: fewer keys, more time (see
 MINIMAX_PASSES).
@@ -63,10 +69,12 @@ class Problem:
 
 @dataclass
 class Segments:
-    """The keys chosen for one track: keys (k,) candidate indices; p1, p2 (k-1, C) the inner control values of each
-    segment; failed: segments that missed the tolerance (none unless a single step cannot meet it)."""
+    """The keys chosen for one track: keys (k,) candidate indices; values (k, C) the keys' channel values; p1, p2
+    (k-1, C) the inner control values of each segment; failed: segments that missed the tolerance (none unless a
+    single step cannot meet it)."""
 
     keys: np.ndarray
+    values: np.ndarray
     p1: np.ndarray
     p2: np.ndarray
     failed: list = field(default_factory=list)
@@ -113,10 +121,15 @@ class _Batch:
 
     # ------------------------------------------------------------------------------------------- one pass
 
-    def controls(self, track, a, b, start_slope, start_free, weights=None):
+    def controls(self, track, a, b, start_slope, start_free, weights=None, start_values=None, end_values=None,
+                 end_free=None):
         """Gathered samples and the fitted control values of trial segments [a, b] (global candidate indices) of
         ``track`` (batch indices): (idx, seg, starts, basis, P0, P1, P2, P3); basis: the four Bernstein columns
-        (L, 1) at the samples, then what the end values contribute (L, C) (P0·b0 + P3·b3)."""
+        (L, 1) at the samples, then what the end values contribute (L, C) (P0·b0 + P3·b3).
+
+        start_values, end_values (k, C): the values of the keys at a and b (default: the target's there);
+        end_free (k,): the trials whose end value is fitted too (`_free_end`), where their start is free and no
+        channel's end is held or flat."""
         sa, sb = self.cs[a], self.cs[b]
         lengths = sb - sa + 1
         starts = np.cumsum(lengths) - lengths
@@ -128,7 +141,8 @@ class _Batch:
         s = 1.0 - u
         us = 3.0 * u * s
         b0, b1, b2, b3 = s * s * s, us * s, us * u, u * u * u
-        P0, P3 = self.Y[sa], self.Y[sb]
+        P0 = self.Y[sa] if start_values is None else start_values
+        P3 = self.Y[sb] if end_values is None else end_values
         third = (span / 3.0)[:, None]
         inside = (self.hold_count[b] - self.hold_count[a]) == (b - a)[:, None]  # (k, C) held all along
         end_zero = self.hold_after[b]  # a hold starts at b: flat end
@@ -137,15 +151,18 @@ class _Batch:
         P1 = P0 + start_slope * third
         P2 = P3 - end_slope * third
         b0, b1, b2, b3 = b0[:, None], b1[:, None], b2[:, None], b3[:, None]
-        ends = P0[seg] * b0 + P3[seg] * b3
-        r = self.Y[idx] - ends
-        terms = np.concatenate((b1 * b1, b1 * b2, b2 * b2, b1 * r, b2 * r), axis=1)
+        # One set of sums serves both a fixed end value and a fitted one: with r0 = target - P0·b0, the fixed end's
+        # right-hand sides are Σ b_i r0 - P3 Σ b_i b3.
+        r0 = self.Y[idx] - P0[seg] * b0
+        terms = np.concatenate((b1 * b1, b1 * b2, b2 * b2, b1 * b3, b2 * b3, b3 * b3, b1 * r0, b2 * r0, b3 * r0),
+                               axis=1)
         if weights is not None:
             terms *= weights[:, None]
         A = np.add.reduceat(terms, starts)
-        A11, A12, A22 = A[:, 0:1], A[:, 1:2], A[:, 2:3]
-        C = r.shape[1]
-        g1, g2 = A[:, 3 : 3 + C], A[:, 3 + C :]
+        A11, A12, A22, A13, A23, A33 = (A[:, i : i + 1] for i in range(6))
+        C = r0.shape[1]
+        h1, h2, h3 = A[:, 6 : 6 + C], A[:, 6 + C : 6 + 2 * C], A[:, 6 + 2 * C :]
+        g1, g2 = h1 - A13 * P3, h2 - A23 * P3
         free1 = start_free[:, None] & ~end_fixed
         det = A11 * A22 - A12 * A12
         both = np.where(det > 0.0, det, 1.0)
@@ -153,8 +170,14 @@ class _Batch:
         P2 = np.where(free1, (A11 * g2 - A12 * g1) / both,
                       np.where(end_fixed, P2, (g2 - A12 * P1) / A22))
         P1 = np.where(start_free[:, None] & end_fixed, (g1 - A12 * P2) / A11, P1)
+        if end_free is not None:
+            free3 = end_free & start_free & ~(end_fixed | inside).any(axis=1)
+            if free3.any():
+                P1, P2, P3 = _free_end(free3, (A11, A12, A22, A13, A23, A33), (h1, h2, h3), lengths, self.Y[sb],
+                                       P1, P2, P3)
         P1 = np.where(inside, P0, P1)
         P2 = np.where(inside, P0, P2)
+        ends = P0[seg] * b0 + P3[seg] * b3
         return idx, seg, starts, (b0, b1, b2, b3, ends), P0, P1, P2, P3
 
     def play(self, track, idx, seg, basis, P0, P1, P2, P3):
@@ -189,6 +212,37 @@ class _Batch:
         return np.logical_and.reduceat(ok, starts)
 
 
+#: Whether the values of keys that are not forced are fitted (each with the segment that ends there) rather than
+#: the target's: on the benchmark's clips 4 % (0.02° capture), 2.5 % (0.1°) and 6 % (BVH) fewer keys, the search
+#: taking about 1.3 times as long.
+FIT_END_VALUES = True
+#: How strongly a fitted end value is drawn towards the target's value at that key: the weight of the penalty
+#: |P3 - target|² per sample of the segment. Without it the least squares leave the end up to the tolerance away, and
+#: the next segment starts there with less room (on the benchmark's 0.02° capture 6 % more keys than fixed end values;
+#: with 0.1, 4 % fewer; 0.05 to 0.2 gave about the same).
+END_PULL = 0.1
+
+
+def _free_end(free, sums, rhs, lengths, target_end, P1, P2, P3):
+    """The trials ``free`` (k,) refitted with their end value P3 as a third unknown per channel (the same 3 × 3
+    matrix for every channel, solved by its adjugate): least squares on the segment's samples plus END_PULL ×
+    samples × |P3 - target_end|². A trial whose matrix is singular keeps its fixed-end fit. Returns P1, P2, P3."""
+    A11, A12, A22, A13, A23, A33 = (x[free, 0] for x in sums)
+    pull = END_PULL * lengths[free]
+    A33 = A33 + pull
+    h1, h2, h3 = rhs[0][free], rhs[1][free], rhs[2][free] + pull[:, None] * target_end[free]
+    c11, c12, c13 = A22 * A33 - A23 * A23, A13 * A23 - A12 * A33, A12 * A23 - A13 * A22
+    c22, c23, c33 = A11 * A33 - A13 * A13, A12 * A13 - A11 * A23, A11 * A22 - A12 * A12
+    det = A11 * c11 + A12 * c12 + A13 * c13
+    ok = det > 1e-12 * np.abs(A11 * A22 * A33)
+    inv = 1.0 / np.where(ok, det, 1.0)
+    rows = np.flatnonzero(free)[ok]
+    P1, P2, P3 = P1.copy(), P2.copy(), P3.copy()
+    for out, (ca, cb, cc) in ((P1, (c11, c12, c13)), (P2, (c12, c22, c23)), (P3, (c13, c23, c33))):
+        out[rows] = ((ca[:, None] * h1 + cb[:, None] * h2 + cc[:, None] * h3) * inv[:, None])[ok]
+    return P1, P2, P3
+
+
 def _quaternions(values, mode):
     """Quaternions (not normalized for QUATERNION: the caller compares |<q, Q>|² with |q|²) of channel values."""
     if mode == "QUATERNION":
@@ -215,14 +269,19 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
     bad = np.full(B, -1)  # the shortest end that did not (-1: none yet)
     good_p1 = np.zeros((B, C))
     good_p2 = np.zeros((B, C))
+    good_p3 = np.zeros((B, C))
+    start_values = batch.Y[batch.cs[a]].copy()  # the current key's values (fitted, unless the key is forced)
     start_free = ~batch.cyclic.copy()
     active = np.ones(B, dtype=bool)
-    # accepted segments, in the order found: (track, end key, p1, p2, failed)
-    found_track, found_end, found_p1, found_p2, found_failed = [], [], [], [], []
+    # accepted segments, in the order found: (track, end key, p1, p2, end value, failed)
+    found_track, found_end, found_p1, found_p2, found_p3, found_failed = [], [], [], [], [], []
     while active.any():
         track = np.flatnonzero(active)
         ta, tb = a[track], b[track]
-        idx, seg, starts, basis, P0, P1, P2, P3 = batch.controls(track, ta, tb, batch.seam[track], start_free[track])
+        # a forced key keeps the target's value; any other key's value is fitted with the segment ending there
+        fit = dict(start_values=start_values[track], end_free=(tb < limit[track]) & FIT_END_VALUES)
+        idx, seg, starts, basis, P0, P1, P2, P3 = batch.controls(track, ta, tb, batch.seam[track], start_free[track],
+                                                                 **fit)
         values = batch.play(track, idx, seg, basis, P0, P1, P2, P3)
         if not passes:
             ok = batch.within(track, idx, seg, starts, values)
@@ -230,12 +289,12 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             excess = []
             ok = batch.within(track, idx, seg, starts, values, excess=excess)
             if not ok.all():
-                ok, P1, P2 = _minimax(batch, track, ta, tb, batch.seam[track], start_free[track], seg, ok, P1, P2,
-                                      excess[0], passes)
+                ok, P1, P2, P3 = _minimax(batch, track, ta, tb, batch.seam[track], start_free[track], seg, ok,
+                                          (P1, P2, P3), excess[0], passes, fit)
         # the bracket [good, bad) of every trial's track, and the trial's result kept where it fitted
         good_t = np.where(ok, tb, good[track])
         bad_t = np.where(ok, bad[track], tb)
-        good_p1[track[ok]], good_p2[track[ok]] = P1[ok], P2[ok]
+        good_p1[track[ok]], good_p2[track[ok]], good_p3[track[ok]] = P1[ok], P2[ok], P3[ok]
         lim = limit[track]
         done = (good_t >= lim) | ((bad_t >= 0) & (bad_t - good_t <= 1))
         single = ~ok & (tb - ta <= 1)  # not even one step fits: kept as it is (reported as failed)
@@ -252,11 +311,14 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             ends = np.where(single[done], tb[done], good_t[done])
             p1 = np.where(single[done][:, None], P1[done], good_p1[finished])
             p2 = np.where(single[done][:, None], P2[done], good_p2[finished])
+            p3 = np.where(single[done][:, None], P3[done], good_p3[finished])
             found_track.append(finished)
             found_end.append(ends)
             found_p1.append(p1)
             found_p2.append(p2)
+            found_p3.append(p3)
             found_failed.append(single[done])
+            start_values[finished] = p3
             length[finished] = np.maximum(ends - a[finished], 1)
             a[finished] = ends
             start_free[finished] = True
@@ -268,10 +330,10 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             b[going] = np.minimum(a[going] + length[going], limit[going])
         if progress is not None:
             progress(int(B - active.sum()), B)
-    return _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_failed)
+    return _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_p3, found_failed)
 
 
-def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_failed):
+def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_p3, found_failed):
     """Segments per problem from the accepted segments (in the order found), with aligned handles where they
     keep the tolerance."""
     B = len(problems)
@@ -282,6 +344,7 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
     ends = np.concatenate(found_end)[order]
     p1 = np.concatenate(found_p1)[order].reshape(-1, C)
     p2 = np.concatenate(found_p2)[order].reshape(-1, C)
+    p3 = np.concatenate(found_p3)[order].reshape(-1, C)
     failed = np.concatenate(found_failed)[order]
     per_track = np.bincount(track, minlength=B)
     counts = per_track + 1
@@ -291,29 +354,35 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
     keys[key_start] = batch.first
     rank = np.arange(len(track)) - segment_start[track]
     keys[key_start[track] + rank + 1] = ends
-    _align(batch, keys, counts, p1, p2)
+    values = np.empty((len(keys), C))
+    values[key_start] = batch.Y[batch.cs[batch.first]]
+    values[key_start[track] + rank + 1] = p3
+    _align(batch, keys, values, counts, p1, p2)
     results = []
     for i in range(B):
         k0, k1 = key_start[i], key_start[i] + counts[i]
         s0, s1 = segment_start[i], segment_start[i] + per_track[i]
-        results.append(Segments(keys[k0:k1] - batch.first[i], p1[s0:s1], p2[s0:s1],
+        results.append(Segments(keys[k0:k1] - batch.first[i], values[k0:k1], p1[s0:s1], p2[s0:s1],
                                 [int(j) for j in np.flatnonzero(failed[s0:s1])]))
     return results
 
 
 #: Reweighted refits of a trial segment that the least-squares fit does not keep within the tolerance (Lawson's
-#: iteration towards the fit of the smallest largest error). 0, the default, keeps the plain least squares. On the
-#: benchmark's 20 × 2000 capture at a 0.1° tolerance (docs/simplify.md, section 5), 3 passes take 31 % fewer keys
-#: and 2.7 times the search's time; on its BVH clip 9 % fewer at 3.6 times.
-MINIMAX_PASSES = 0
+#: iteration towards the fit of the smallest largest error); 0 keeps the plain least squares. With fitted end values
+#: (FIT_END_VALUES), on the benchmark's clips at a 0.1° tolerance (docs/simplify.md, section 5), one pass takes
+#: 3.6 % (0.02° capture), 9 % (0.1°) and 6 % (BVH) fewer keys for about 1.6 times the search's time; three passes
+#: 2.2 % fewer again on the 0.02° capture for twice the time of one.
+MINIMAX_PASSES = 1
 
 
-def _minimax(batch, track, ta, tb, slope, start_free, seg, ok, P1, P2, excess, passes):
+def _minimax(batch, track, ta, tb, slope, start_free, seg, ok, controls, excess, passes, fit):
     """Refit the trials that failed with weights that grow where the error is largest (Lawson's iteration: each
     sample's weight times its error relative to the segment's largest, plus a floor), up to ``passes`` times,
-    keeping the first fit that plays within the tolerance (checked as any trial is). ``excess``: the samples'
-    errors relative to the tolerance, squared (`_Batch.within`). Returns (ok, P1, P2) updated."""
-    ok, P1, P2 = ok.copy(), P1.copy(), P2.copy()
+    keeping the first fit that plays within the tolerance (checked as any trial is). ``controls``: the trials'
+    (P1, P2, P3); ``excess``: the samples' errors relative to the tolerance, squared (`_Batch.within`); ``fit``:
+    the trials' start values and free ends (`_Batch.controls`). Returns (ok, P1, P2, P3) updated."""
+    ok = ok.copy()
+    P1, P2, P3 = (x.copy() for x in controls)
     error = np.sqrt(excess)  # about angle / tolerance
     weights = np.ones(len(seg))
     todo = np.flatnonzero(~ok)
@@ -327,26 +396,27 @@ def _minimax(batch, track, ta, tb, slope, start_free, seg, ok, P1, P2, excess, p
         w /= np.maximum(np.bincount(local, w) / np.bincount(local), 1e-300)[local]
         weights[samples] = w
         t = track[todo]
-        idx, sseg, sstarts, basis, Q0, Q1, Q2, Q3 = batch.controls(t, ta[todo], tb[todo], slope[todo],
-                                                                   start_free[todo], weights=w)
+        idx, sseg, sstarts, basis, Q0, Q1, Q2, Q3 = batch.controls(
+            t, ta[todo], tb[todo], slope[todo], start_free[todo], weights=w,
+            **{name: values[todo] for name, values in fit.items()})
         more = []
-        fit = batch.within(t, idx, sseg, sstarts, batch.play(t, idx, sseg, basis, Q0, Q1, Q2, Q3), more)
-        done = todo[fit]
+        fits = batch.within(t, idx, sseg, sstarts, batch.play(t, idx, sseg, basis, Q0, Q1, Q2, Q3), more)
+        done = todo[fits]
         ok[done] = True
-        P1[done], P2[done] = Q1[fit], Q2[fit]
+        P1[done], P2[done], P3[done] = Q1[fits], Q2[fits], Q3[fits]
         error[samples] = np.sqrt(more[0])
-        todo = todo[~fit]
+        todo = todo[~fits]
         if not len(todo):
             break
-    return ok, P1, P2
+    return ok, P1, P2, P3
 
 
-def _align(batch, keys, counts, p1, p2, passes=1):
+def _align(batch, keys, values, counts, p1, p2, passes=1):
     """Make interior keys C¹ (one slope per channel for both handles) where both segments next to the key still
     play within the tolerance: the shared slope is the least-squares best one for the two segments together, the
     segments' far handles kept. Keys of even and odd rank are done in turn, so no segment has both ends changed at
-    once. ``keys`` (K,), concatenated over tracks (``counts`` per track); p1, p2 (K - tracks, C), changed in
-    place."""
+    once. ``keys`` (K,) and their ``values`` (K, C), concatenated over tracks (``counts`` per track); p1, p2
+    (K - tracks, C), changed in place."""
     track_of_key = np.repeat(np.arange(len(counts)), counts)
     key_start = np.cumsum(counts) - counts
     rank = np.arange(len(keys)) - key_start[track_of_key]
@@ -359,17 +429,22 @@ def _align(batch, keys, counts, p1, p2, passes=1):
                 continue
             track = track_of_key[k]
             left, right = k - track - 1, k - track
-            _align_keys(batch, track, keys[k - 1], keys[k], keys[k + 1], p1, p2, left, right)
+            _align_keys(batch, track, (keys[k - 1], keys[k], keys[k + 1]), (values[k - 1], values[k], values[k + 1]),
+                        p1, p2, left, right)
 
 
-def _align_keys(batch, track, ka, kb, kc, p1, p2, left, right):
+def _align_keys(batch, track, keys, values, p1, p2, left, right):
     """Try one shared slope at keys kb (global candidates) between segments [ka, kb] (index ``left``) and [kb, kc]
-    (``right``)."""
+    (``right``), ``keys`` = (ka, kb, kc), with their ``values`` (three (k, C))."""
+    ka, kb, kc = keys
+    va, vb, vc = values
     zero = np.zeros((len(track), batch.Y.shape[1]))
     free = np.ones(len(track), dtype=bool)
     # the two segments' samples and Bernstein bases (their control values are replaced below)
-    idx_l, seg_l, starts_l, basis_l, P0_l, _a, _b, P3_l = batch.controls(track, ka, kb, zero, free)
-    idx_r, seg_r, starts_r, basis_r, P0_r, _c, _d, P3_r = batch.controls(track, kb, kc, zero, free)
+    idx_l, seg_l, starts_l, basis_l, P0_l, _a, _b, P3_l = batch.controls(track, ka, kb, zero, free, start_values=va,
+                                                                         end_values=vb)
+    idx_r, seg_r, starts_r, basis_r, P0_r, _c, _d, P3_r = batch.controls(track, kb, kc, zero, free, start_values=vb,
+                                                                         end_values=vc)
     third_l = ((batch.T[kb] - batch.T[ka]) / 3.0)[:, None]
     third_r = ((batch.T[kc] - batch.T[kb]) / 3.0)[:, None]
     # left: P2 = P3 - m·third_l; right: P1 = P0 + m·third_r. Residuals without the m terms:
