@@ -80,6 +80,40 @@ class Segments:
     failed: list = field(default_factory=list)
 
 
+@dataclass
+class _Trials:
+    """Trial segments gathered for their fits (`_Batch.gather`). Per sample: idx (L,) into the batch's samples, seg
+    (L,) the trial, basis (b0, b1, b2, b3) (L, 1) the Bernstein values, terms (L, 6 + 3C) the products whose sums
+    per trial are the normal equations. Per trial: starts, lengths (k,) of its samples; P0, P3 (k, C) its key
+    values (P3 where the end is not fitted); P1, P2 (k, C) where they are not fitted; inside, end_fixed (k, C);
+    start_free (k,); free3 (k,) or None: the trials whose end value is fitted; target_end (k, C)."""
+
+    idx: np.ndarray
+    seg: np.ndarray
+    basis: tuple
+    terms: np.ndarray
+    starts: np.ndarray
+    lengths: np.ndarray
+    P0: np.ndarray
+    P3: np.ndarray
+    P1: np.ndarray
+    P2: np.ndarray
+    inside: np.ndarray
+    end_fixed: np.ndarray
+    start_free: np.ndarray
+    free3: object
+    target_end: np.ndarray
+
+    def subset(self, rows, samples, seg):
+        """The trials ``rows`` (sorted) alone: ``samples`` their samples' positions here, ``seg`` (len(samples),)
+        their index among ``rows``."""
+        lengths = self.lengths[rows]
+        return _Trials(self.idx[samples], seg, tuple(b[samples] for b in self.basis), self.terms[samples],
+                       np.cumsum(lengths) - lengths, lengths, self.P0[rows], self.P3[rows], self.P1[rows],
+                       self.P2[rows], self.inside[rows], self.end_fixed[rows], self.start_free[rows],
+                       None if self.free3 is None else self.free3[rows], self.target_end[rows])
+
+
 class _Batch:
     """Tracks concatenated: flat samples, targets and candidates, with per-track offsets."""
 
@@ -125,11 +159,18 @@ class _Batch:
                  end_free=None):
         """Gathered samples and the fitted control values of trial segments [a, b] (global candidate indices) of
         ``track`` (batch indices): (idx, seg, starts, basis, P0, P1, P2, P3); basis: the four Bernstein columns
-        (L, 1) at the samples, then what the end values contribute (L, C) (P0·b0 + P3·b3).
+        (L, 1) at the samples, then what the end values contribute (L, C) (P0·b0 + P3·b3). The arguments are
+        those of `gather` and `solve`."""
+        trials = self.gather(track, a, b, start_slope, start_free, start_values, end_values, end_free)
+        P1, P2, P3, ends = self.solve(trials, weights)
+        return trials.idx, trials.seg, trials.starts, trials.basis + (ends,), trials.P0, P1, P2, P3
 
-        start_values, end_values (k, C): the values of the keys at a and b (default: the target's there);
-        end_free (k,): the trials whose end value is fitted too (`_free_end`), where their start is free and no
-        channel's end is held or flat."""
+    def gather(self, track, a, b, start_slope, start_free, start_values=None, end_values=None, end_free=None):
+        """The `_Trials` of trial segments [a, b] of ``track``: their samples, Bernstein bases and what their fits
+        need. start_slope (k, C): the start slopes where the start is not free (``start_free`` (k,)); start_values,
+        end_values (k, C): the values of the keys at a and b (default: the target's there); end_free (k,): the
+        trials whose end value is fitted too (`_free_end`), where their start is free and no channel's end is held
+        or flat."""
         sa, sb = self.cs[a], self.cs[b]
         lengths = sb - sa + 1
         starts = np.cumsum(lengths) - lengths
@@ -148,37 +189,45 @@ class _Batch:
         end_zero = self.hold_after[b]  # a hold starts at b: flat end
         end_fixed = end_zero | (self.cyclic[track] & (b == self.last[track]))[:, None]
         end_slope = np.where(end_zero, 0.0, self.seam[track])
-        P1 = P0 + start_slope * third
-        P2 = P3 - end_slope * third
         b0, b1, b2, b3 = b0[:, None], b1[:, None], b2[:, None], b3[:, None]
         # One set of sums serves both a fixed end value and a fitted one: with r0 = target - P0·b0, the fixed end's
         # right-hand sides are Σ b_i r0 - P3 Σ b_i b3.
         r0 = self.Y[idx] - P0[seg] * b0
         terms = np.concatenate((b1 * b1, b1 * b2, b2 * b2, b1 * b3, b2 * b3, b3 * b3, b1 * r0, b2 * r0, b3 * r0),
                                axis=1)
-        if weights is not None:
-            terms *= weights[:, None]
-        A = np.add.reduceat(terms, starts)
-        A11, A12, A22, A13, A23, A33 = (A[:, i : i + 1] for i in range(6))
-        C = r0.shape[1]
-        h1, h2, h3 = A[:, 6 : 6 + C], A[:, 6 + C : 6 + 2 * C], A[:, 6 + 2 * C :]
-        g1, g2 = h1 - A13 * P3, h2 - A23 * P3
-        free1 = start_free[:, None] & ~end_fixed
-        det = A11 * A22 - A12 * A12
-        both = np.where(det > 0.0, det, 1.0)
-        P1 = np.where(free1, (A22 * g1 - A12 * g2) / both, P1)
-        P2 = np.where(free1, (A11 * g2 - A12 * g1) / both,
-                      np.where(end_fixed, P2, (g2 - A12 * P1) / A22))
-        P1 = np.where(start_free[:, None] & end_fixed, (g1 - A12 * P2) / A11, P1)
+        free3 = None
         if end_free is not None:
             free3 = end_free & start_free & ~(end_fixed | inside).any(axis=1)
-            if free3.any():
-                P1, P2, P3 = _free_end(free3, (A11, A12, A22, A13, A23, A33), (h1, h2, h3), lengths, self.Y[sb],
-                                       P1, P2, P3)
-        P1 = np.where(inside, P0, P1)
-        P2 = np.where(inside, P0, P2)
-        ends = P0[seg] * b0 + P3[seg] * b3
-        return idx, seg, starts, (b0, b1, b2, b3, ends), P0, P1, P2, P3
+        return _Trials(idx, seg, (b0, b1, b2, b3), terms, starts, lengths, P0, P3, P0 + start_slope * third,
+                       P3 - end_slope * third, inside, end_fixed, start_free, free3, self.Y[sb])
+
+    @staticmethod
+    def solve(trials, weights=None):
+        """The least-squares control values (P1, P2, P3) (k, C) of the `_Trials` (their samples weighted by
+        ``weights`` (L,) if given), and what their end values contribute at the samples (L, C) (P0·b0 + P3·b3)."""
+        t = trials
+        terms = t.terms if weights is None else t.terms * weights[:, None]
+        A = np.add.reduceat(terms, t.starts)
+        A11, A12, A22, A13, A23, A33 = (A[:, i : i + 1] for i in range(6))
+        C = t.P0.shape[1]
+        h1, h2, h3 = A[:, 6 : 6 + C], A[:, 6 + C : 6 + 2 * C], A[:, 6 + 2 * C :]
+        P3 = t.P3
+        g1, g2 = h1 - A13 * P3, h2 - A23 * P3
+        start_free, end_fixed = t.start_free[:, None], t.end_fixed
+        free1 = start_free & ~end_fixed
+        det = A11 * A22 - A12 * A12
+        both = np.where(det > 0.0, det, 1.0)
+        P1 = np.where(free1, (A22 * g1 - A12 * g2) / both, t.P1)
+        P2 = np.where(free1, (A11 * g2 - A12 * g1) / both,
+                      np.where(end_fixed, t.P2, (g2 - A12 * P1) / A22))
+        P1 = np.where(start_free & end_fixed, (g1 - A12 * P2) / A11, P1)
+        if t.free3 is not None and t.free3.any():
+            P1, P2, P3 = _free_end(t.free3, (A11, A12, A22, A13, A23, A33), (h1, h2, h3), t.lengths, t.target_end,
+                                   P1, P2, P3)
+        P1 = np.where(t.inside, t.P0, P1)
+        P2 = np.where(t.inside, t.P0, P2)
+        b0, _b1, _b2, b3 = t.basis
+        return P1, P2, P3, t.P0[t.seg] * b0 + P3[t.seg] * b3
 
     def play(self, track, idx, seg, basis, P0, P1, P2, P3):
         """Channel values (L, C) the segments play at their samples (fixed channels play their target); P0 and P3
@@ -279,18 +328,18 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
         track = np.flatnonzero(active)
         ta, tb = a[track], b[track]
         # a forced key keeps the target's value; any other key's value is fitted with the segment ending there
-        fit = dict(start_values=start_values[track], end_free=(tb < limit[track]) & FIT_END_VALUES)
-        idx, seg, starts, basis, P0, P1, P2, P3 = batch.controls(track, ta, tb, batch.seam[track], start_free[track],
-                                                                 **fit)
-        values = batch.play(track, idx, seg, basis, P0, P1, P2, P3)
+        trials = batch.gather(track, ta, tb, batch.seam[track], start_free[track], start_values[track],
+                              end_free=(tb < limit[track]) & FIT_END_VALUES)
+        P1, P2, P3, ends = batch.solve(trials)
+        idx, seg, starts = trials.idx, trials.seg, trials.starts
+        values = batch.play(track, idx, seg, trials.basis + (ends,), trials.P0, P1, P2, P3)
         if not passes:
             ok = batch.within(track, idx, seg, starts, values)
         else:
             excess = []
             ok = batch.within(track, idx, seg, starts, values, excess=excess)
             if not ok.all():
-                ok, P1, P2, P3 = _minimax(batch, track, ta, tb, batch.seam[track], start_free[track], seg, ok,
-                                          (P1, P2, P3), excess[0], passes, fit)
+                ok, P1, P2, P3 = _minimax(batch, track, trials, ok, (P1, P2, P3), excess[0], passes)
         # the bracket [good, bad) of every trial's track, and the trial's result kept where it fitted
         good_t = np.where(ok, tb, good[track])
         bad_t = np.where(ok, bad[track], tb)
@@ -375,14 +424,15 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
 MINIMAX_PASSES = 1
 
 
-def _minimax(batch, track, ta, tb, slope, start_free, seg, ok, controls, excess, passes, fit):
-    """Refit the trials that failed with weights that grow where the error is largest (Lawson's iteration: each
+def _minimax(batch, track, trials, ok, controls, excess, passes):
+    """Refit the `_Trials` that failed with weights that grow where the error is largest (Lawson's iteration: each
     sample's weight times its error relative to the segment's largest, plus a floor), up to ``passes`` times,
-    keeping the first fit that plays within the tolerance (checked as any trial is). ``controls``: the trials'
-    (P1, P2, P3); ``excess``: the samples' errors relative to the tolerance, squared (`_Batch.within`); ``fit``:
-    the trials' start values and free ends (`_Batch.controls`). Returns (ok, P1, P2, P3) updated."""
+    keeping the first fit that plays within the tolerance (checked as any trial is); their samples and bases are
+    those already gathered. ``controls``: the trials' (P1, P2, P3); ``excess``: the samples' errors relative to the
+    tolerance, squared (`_Batch.within`). Returns (ok, P1, P2, P3) updated."""
     ok = ok.copy()
     P1, P2, P3 = (x.copy() for x in controls)
+    seg = trials.seg
     error = np.sqrt(excess)  # about angle / tolerance
     weights = np.ones(len(seg))
     todo = np.flatnonzero(~ok)
@@ -396,11 +446,11 @@ def _minimax(batch, track, ta, tb, slope, start_free, seg, ok, controls, excess,
         w /= np.maximum(np.bincount(local, w) / np.bincount(local), 1e-300)[local]
         weights[samples] = w
         t = track[todo]
-        idx, sseg, sstarts, basis, Q0, Q1, Q2, Q3 = batch.controls(
-            t, ta[todo], tb[todo], slope[todo], start_free[todo], weights=w,
-            **{name: values[todo] for name, values in fit.items()})
+        sub = trials.subset(todo, samples, local)
+        Q1, Q2, Q3, ends = batch.solve(sub, w)
         more = []
-        fits = batch.within(t, idx, sseg, sstarts, batch.play(t, idx, sseg, basis, Q0, Q1, Q2, Q3), more)
+        fits = batch.within(t, sub.idx, local, sub.starts,
+                            batch.play(t, sub.idx, local, sub.basis + (ends,), sub.P0, Q1, Q2, Q3), more)
         done = todo[fits]
         ok[done] = True
         P1[done], P2[done], P3[done] = Q1[fits], Q2[fits], Q3[fits]
