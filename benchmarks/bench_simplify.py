@@ -428,8 +428,7 @@ def phase_times(rig, args):
     times["read"] = time.perf_counter() - start
     start = time.perf_counter()
     batches = {}
-    for owner_plan in summary.plans:
-        prob, names, rotation_channels = compute._problem_of(owner_plan, chosen)
+    for owner_plan, (prob, names, rotation_channels) in zip(summary.plans, compute.problems_of(summary.plans, chosen)):
         batches.setdefault((owner_plan.rotation_mode, prob.target.shape[1]), []).append(
             (owner_plan, prob, names, rotation_channels))
     times["target"] = time.perf_counter() - start

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from blender_manifold_bezier.core import SO3, interpolate
+from blender_manifold_bezier.core import SO3, interpolate, quaternion
 from blender_manifold_bezier.rotations import modes
 from blender_manifold_bezier.rotations.simplify import bezier, compute, fitting, settings
 
@@ -369,3 +369,33 @@ def test_fitted_key_values_take_fewer_keys_within_the_tolerance(mode, monkeypatc
             angle = compute.angles(modes.to_quaternions(key_values, mode), prob.quats[rows])
             assert angle.max() <= tolerance
     assert counts[True] < counts[False], counts
+
+
+def test_rotation_targets_share_one_spline_and_name_a_bad_rotation():
+    """Rotations keyed on the same frames get the same targets together (one spline of many tracks) as alone; a
+    rotation whose keys cannot be joined (two keys a half-turn apart, with a sign flip between them) raises a
+    TargetError with its own number, whatever its neighbours."""
+    frames = np.arange(1.0, 61.0)
+    _cand, samples, _ci = compute.check_times(frames)
+
+    def request(q):
+        played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
+        return dict(mode="QUATERNION", key_frames=frames, samples=samples, played=played)
+
+    good = []
+    for seed in range(3):
+        q = modes.sign_continuous(smooth_quaternions(frames, seed=30 + seed))
+        q[::7] *= -1.0  # sign flips: between these keys the target is the spline through the keys
+        good.append(request(q))
+    together = compute.rotation_targets(good)
+    for one, (target, quats) in zip(good, together):
+        alone_target, alone_quats = compute.rotation_target(**one)
+        assert np.array_equal(target, alone_target) and np.array_equal(quats, alone_quats)
+        assert not np.array_equal(target, one["played"])  # the spline took over somewhere
+
+    q = modes.sign_continuous(smooth_quaternions(frames, seed=40))
+    q[::7] *= -1.0
+    q[30] = quaternion.multiply(q[29], np.array([0.0, 1.0, 0.0, 0.0]))  # a half-turn from its neighbour
+    with pytest.raises(compute.TargetError, match="cannot be joined by a rotation spline") as error:
+        compute.rotation_targets([good[0], request(q), good[1]])
+    assert error.value.number == 1

@@ -92,27 +92,106 @@ def rotation_target(mode, key_frames, samples, played, *, reach=1):
     segments on either side of a jump its bent handles reach (1 for automatic handles computed from the two
     neighbours; BENT_REACH when Blender smooths automatic handles over the whole curve). Raises ValueError for keys
     that are no rotation (a zero quaternion) or keys a half-turn apart across a broken segment."""
-    played = np.asarray(played, dtype=float)
-    at_keys = np.searchsorted(samples, key_frames)
-    keys = played[at_keys]
-    repaired, sign, shift, ok = _repair(mode, keys)
-    n = len(key_frames)
-    segment = np.clip(np.searchsorted(key_frames, samples, side="right") - 1, 0, max(n - 2, 0))
-    target = sign[segment, None] * played + shift[segment]
-    if n >= 2:
-        jump = ~(ok[:-1] & ok[1:] & (sign[:-1] == sign[1:]) & np.all(shift[:-1] == shift[1:], axis=1))
-        if jump.any():
-            on_key = np.zeros(len(samples), dtype=bool)
-            on_key[at_keys] = True
-            # The keys near a jump get handles bent by it: their segments are not trusted either, except straight
-            # ones (a linear segment plays its two keys and nothing else).
-            near = _widen(jump, reach) & (jump | ~_straight(key_frames, keys, samples, played, segment, on_key))
-            inside = near[segment] & ~on_key
-            if inside.any():
-                target[inside] = _spline_target(mode, key_frames, repaired, samples[inside], segment[inside])
-    target[at_keys] = repaired
-    quats = rotation_modes.to_quaternions(target, mode)
-    return target, quats
+    return rotation_targets([dict(mode=mode, key_frames=key_frames, samples=samples, played=played,
+                                  reach=reach)])[0]
+
+
+def rotation_targets(requests):
+    """`rotation_target` of many rotations: ``requests``, one dict of its arguments per rotation; a list of
+    (target, quats). Where the target is the spline through the keys, the rotations of one mode keyed on the same
+    frames share one spline of many tracks (as Fit Rotations fits an armature). A bad rotation raises TargetError,
+    a ValueError that says which request it is (``number``)."""
+    parts = [_numbered(number, lambda: _Target(**request)) for number, request in enumerate(requests)]
+    _spline_targets(parts)
+    return [_numbered(number, part.finished) for number, part in enumerate(parts)]
+
+
+def _numbered(number, make):
+    """make(), its ValueError raised as the TargetError of request ``number``."""
+    try:
+        return make()
+    except TargetError:
+        raise
+    except ValueError as exc:
+        raise TargetError(number, str(exc)) from exc
+
+
+class TargetError(ValueError):
+    """A rotation whose target cannot be made: ``number`` is its request's (`rotation_targets`)."""
+
+    def __init__(self, number, message):
+        super().__init__(message)
+        self.number = number
+
+
+class _Target:
+    """One rotation's target on its way (`rotation_targets`): the played values re-signed and turned to continue
+    each other (``target`` (M, c)), the keys' continuous values (``repaired`` (n, c)), and the samples where the
+    spline through the keys takes over (``inside`` (M,) or None)."""
+
+    def __init__(self, mode, key_frames, samples, played, reach=1):
+        played = np.asarray(played, dtype=float)
+        self.mode, self.key_frames, self.samples = mode, np.asarray(key_frames, dtype=float), samples
+        self.at_keys = np.searchsorted(samples, key_frames)
+        keys = played[self.at_keys]
+        self.repaired, sign, shift, ok = _repair(mode, keys)
+        n = len(key_frames)
+        self.segment = np.clip(np.searchsorted(key_frames, samples, side="right") - 1, 0, max(n - 2, 0))
+        self.target = sign[self.segment, None] * played + shift[self.segment]
+        self.inside = None
+        if n >= 2:
+            jump = ~(ok[:-1] & ok[1:] & (sign[:-1] == sign[1:]) & np.all(shift[:-1] == shift[1:], axis=1))
+            if jump.any():
+                on_key = np.zeros(len(samples), dtype=bool)
+                on_key[self.at_keys] = True
+                # The keys near a jump get handles bent by it: their segments are not trusted either, except
+                # straight ones (a linear segment plays its two keys and nothing else).
+                near = _widen(jump, reach) & (jump | ~_straight(key_frames, keys, samples, played, self.segment,
+                                                                  on_key))
+                inside = near[self.segment] & ~on_key
+                self.inside = inside if inside.any() else None
+
+    def key_quaternions(self):
+        return rotation_modes.to_quaternions(self.repaired, self.mode)
+
+    def take_spline(self, q):
+        """Use the spline's rotations ``q`` at the samples ``inside``, as channel values each near the straight
+        line between its segment's (repaired) key values."""
+        times, segment = self.samples[self.inside], self.segment[self.inside]
+        kf, repaired = self.key_frames, self.repaired
+        u = (times - kf[segment]) / (kf[segment + 1] - kf[segment])
+        near = repaired[segment] + (repaired[segment + 1] - repaired[segment]) * u[:, None]
+        self.target[self.inside] = rotation_modes.from_unit_quaternions_near(q, self.mode, near)
+
+    def finished(self):
+        """(target (M, c), quats (M, 4))."""
+        self.target[self.at_keys] = self.repaired
+        return self.target, rotation_modes.to_quaternions(self.target, self.mode)
+
+
+def _spline_targets(parts):
+    """The spline part of every `_Target` that has one: the C¹ SO(3) spline through its keys' rotations. Targets
+    of one mode keyed on the same frames share one spline of many tracks, evaluated at the union of their times."""
+    groups = {}
+    for number, part in enumerate(parts):
+        if part.inside is not None:
+            groups.setdefault((part.mode, part.key_frames.tobytes()), []).append(number)
+    for numbers in groups.values():
+        members = [parts[number] for number in numbers]
+        quats = np.stack([_numbered(number, part.key_quaternions) for number, part in zip(numbers, members)])
+        try:
+            spline = interpolate(_SO3, quats, members[0].key_frames)
+        except (ManifoldError, ValueError):
+            for number, part, track in zip(numbers, members, quats):  # which one: the error names it
+                try:
+                    interpolate(_SO3, track, part.key_frames)
+                except (ManifoldError, ValueError) as exc:
+                    raise TargetError(number, f"the keys cannot be joined by a rotation spline ({exc})") from exc
+            raise
+        times = np.unique(np.concatenate([part.samples[part.inside] for part in members]))
+        q = spline(times)
+        for row, part in enumerate(members):
+            part.take_spline(q[row, np.searchsorted(times, part.samples[part.inside])])
 
 
 #: Segments on either side of a jump whose handles it bends when Blender smooths automatic handles over the whole
@@ -139,20 +218,6 @@ def _straight(key_frames, keys, samples, played, segment, on_key):
     curved = np.zeros(len(key_frames) - 1, dtype=bool)
     curved[segment[off]] = True
     return ~curved
-
-
-def _spline_target(mode, key_frames, repaired, times, segment):
-    """Channel values at ``times`` of the C¹ SO(3) spline through the keys' rotations, each near the straight line
-    between its segment's (repaired) key values."""
-    quats = rotation_modes.to_quaternions(repaired, mode)
-    try:
-        spline = interpolate(_SO3, quats, key_frames)
-    except (ManifoldError, ValueError) as exc:
-        raise ValueError(f"the keys cannot be joined by a rotation spline ({exc})") from exc
-    q = spline(times)
-    u = (times - key_frames[segment]) / (key_frames[segment + 1] - key_frames[segment])
-    near = repaired[segment] + (repaired[segment + 1] - repaired[segment]) * u[:, None]
-    return rotation_modes.from_unit_quaternions_near(q, mode, near)
 
 
 # --------------------------------------------------------------------------------------------------- problems
@@ -310,8 +375,7 @@ def compute(summary, progress=None):
     keys that are no rotation."""
     settings = summary.settings
     batches = {}
-    for plan in summary.plans:
-        prob, names, rotation_channels = _problem_of(plan, settings)
+    for plan, (prob, names, rotation_channels) in zip(summary.plans, problems_of(summary.plans, settings)):
         key = (plan.rotation_mode, prob.target.shape[1])
         batches.setdefault(key, []).append((plan, prob, names, rotation_channels))
     done = 0
@@ -327,13 +391,19 @@ def compute(summary, progress=None):
     return summary
 
 
-def _problem_of(plan, settings):
-    mode = plan.rotation_mode
+def problems_of(plans, settings):
+    """(fitting.Problem, channel names, rotation channels) of every plan; FitError naming the owner whose keys are no
+    rotation."""
     try:
-        target, quats = rotation_target(mode, plan.key_frames, plan.samples, plan.rotation,
-                                        reach=BENT_REACH if plan.smoothed_handles else 1)
-    except ValueError as exc:
-        raise FitError(f"{plan.label}: {exc}") from exc
+        targets = rotation_targets([dict(mode=plan.rotation_mode, key_frames=plan.key_frames, samples=plan.samples,
+                                         played=plan.rotation, reach=BENT_REACH if plan.smoothed_handles else 1)
+                                    for plan in plans])
+    except TargetError as exc:
+        raise FitError(f"{plans[exc.number].label}: {exc}") from exc
+    return [_problem_of(plan, settings, target, quats) for plan, (target, quats) in zip(plans, targets)]
+
+
+def _problem_of(plan, settings, target, quats):
     rotation_channels = target.shape[1]
     if plan.location is not None:
         target = np.concatenate((target, plan.location), axis=1)
