@@ -399,3 +399,31 @@ def test_rotation_targets_share_one_spline_and_name_a_bad_rotation():
     with pytest.raises(compute.TargetError, match="cannot be joined by a rotation spline") as error:
         compute.rotation_targets([good[0], request(q), good[1]])
     assert error.value.number == 1
+
+
+def test_minimax_refits_only_the_trials_near_the_tolerance(monkeypatch):
+    """Refitting only the failed trials within MINIMAX_REACH of the tolerance takes the same keys here as refitting
+    every failed trial, with fewer refits."""
+    frames = np.arange(1.0, 601.0)
+    q = smooth_quaternions(frames, seed=11, jitter=math.radians(0.05))
+    values = modes.sign_continuous(q)
+    tolerance = math.radians(0.1)
+    refits = []
+    original = fitting._Batch.solve
+
+    def counting(trials, weights=None):
+        if weights is not None:
+            refits.append(len(trials.starts))
+        return original(trials, weights)
+
+    monkeypatch.setattr(fitting._Batch, "solve", staticmethod(counting))
+    keys = {}
+    for reach in (float("inf"), fitting.MINIMAX_REACH):
+        monkeypatch.setattr(fitting, "MINIMAX_REACH", reach)
+        refits.clear()
+        result, _prob = simplify("QUATERNION", frames, values, tolerance, minimax_passes=1)
+        assert result.max_error <= tolerance
+        keys[reach] = (list(result.key_frames), sum(refits))
+    (all_keys, all_refits), (near_keys, near_refits) = keys.values()
+    assert near_keys == all_keys
+    assert 0 < near_refits < all_refits

@@ -422,21 +422,30 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
 #: 3.6 % (0.02° capture), 9 % (0.1°) and 6 % (BVH) fewer keys for about 1.6 times the search's time; three passes
 #: 2.2 % fewer again on the 0.02° capture for twice the time of one.
 MINIMAX_PASSES = 1
+#: Only the trials whose largest angle is at most this many times the tolerance are refitted: the others are too far
+#: off for the reweighting to bring them in. On the benchmark's clips with one pass, refitting only those within 1.4
+#: (or even 1.2) times the tolerance took the same keys as refitting every failed trial, and a quarter off the
+#: search's time; with three passes 0.2 % more keys on the 0.02° capture, the same on the others.
+MINIMAX_REACH = 1.4
 
 
 def _minimax(batch, track, trials, ok, controls, excess, passes):
     """Refit the `_Trials` that failed with weights that grow where the error is largest (Lawson's iteration: each
     sample's weight times its error relative to the segment's largest, plus a floor), up to ``passes`` times,
     keeping the first fit that plays within the tolerance (checked as any trial is); their samples and bases are
-    those already gathered. ``controls``: the trials' (P1, P2, P3); ``excess``: the samples' errors relative to the
+    those already gathered. Only trials within MINIMAX_REACH of the tolerance are refitted. ``controls``: the trials' (P1, P2, P3); ``excess``: the samples' errors relative to the
     tolerance, squared (`_Batch.within`). Returns (ok, P1, P2, P3) updated."""
     ok = ok.copy()
     P1, P2, P3 = (x.copy() for x in controls)
     seg = trials.seg
     error = np.sqrt(excess)  # about angle / tolerance
     weights = np.ones(len(seg))
-    todo = np.flatnonzero(~ok)
+    largest = np.zeros(len(ok))
+    np.maximum.at(largest, seg, excess)
+    todo = np.flatnonzero(~ok & (largest <= MINIMAX_REACH ** 2))
     for _ in range(passes):
+        if not len(todo):
+            break
         samples = np.flatnonzero(np.isin(seg, todo))
         e = error[samples]
         local = np.searchsorted(todo, seg[samples])  # the trial of each sample, among those left
