@@ -57,8 +57,8 @@ def _segments(keys, times):
 def unsupported(keys, times):
     """Mask of ``times`` inside a segment whose interpolation is not CONSTANT, LINEAR or BEZIER (and not on a key)."""
     times = np.asarray(times, dtype=float)
-    if len(keys) < 2:
-        return np.zeros(times.shape, dtype=bool)
+    if len(keys) < 2 or np.isin(keys.interpolation[:-1], (CONSTANT, LINEAR, BEZIER)).all():
+        return np.zeros(times.shape, dtype=bool)  # (the usual case: no segment is of another kind)
     segment = _segments(keys, times)
     inside = (times > keys.frames[0] + ON_KEY) & (times < keys.frames[-1] - ON_KEY)
     other = ~np.isin(keys.interpolation[segment], (CONSTANT, LINEAR, BEZIER))
