@@ -83,8 +83,8 @@ class Segments:
 @dataclass
 class _Trials:
     """Trial segments gathered for their fits (`_Batch.gather`). Per sample: idx (L,) into the batch's samples, seg
-    (L,) the trial, basis (b0, b1, b2, b3) (L, 1) the Bernstein values, terms (L, 6 + 3C) the products whose sums
-    per trial are the normal equations. Per trial: starts, lengths (k,) of its samples; P0, P3 (k, C) its key
+    (L,) the trial, basis (b0, b1, b2, b3) (L,) the Bernstein values, terms (6 + 3C, L) the products whose sums
+    per trial are the normal equations (channel-major, like every per-sample array of the search). Per trial: starts, lengths (k,) of its samples; P0, P3 (k, C) its key
     values (P3 where the end is not fitted); P1, P2 (k, C) where they are not fitted; inside, end_fixed (k, C);
     start_free (k,); free3 (k,) or None: the trials whose end value is fitted; target_end (k, C)."""
 
@@ -108,7 +108,7 @@ class _Trials:
         """The trials ``rows`` (sorted) alone: ``samples`` their samples' positions here, ``seg`` (len(samples),)
         their index among ``rows``."""
         lengths = self.lengths[rows]
-        return _Trials(self.idx[samples], seg, tuple(b[samples] for b in self.basis), self.terms[samples],
+        return _Trials(self.idx[samples], seg, tuple(b[samples] for b in self.basis), self.terms[:, samples],
                        np.cumsum(lengths) - lengths, lengths, self.P0[rows], self.P3[rows], self.P1[rows],
                        self.P2[rows], self.inside[rows], self.end_fixed[rows], self.start_free[rows],
                        None if self.free3 is None else self.free3[rows], self.target_end[rows])
@@ -125,7 +125,10 @@ class _Batch:
         candidate_offsets = np.cumsum([0] + [len(p.candidates) for p in problems])
         self.S = np.concatenate([p.samples for p in problems])
         self.Y = np.concatenate([p.target for p in problems])
-        self.Q = np.concatenate([p.quats for p in problems])
+        # Channel-major copies for the per-sample work: gathers and products of contiguous rows are several times
+        # cheaper than of the columns of (samples, channels) arrays.
+        self.YT = np.ascontiguousarray(self.Y.T)
+        self.QT = np.ascontiguousarray(np.concatenate([p.quats for p in problems]).T)
         self.cs = np.concatenate([p.candidates + o for p, o in zip(problems, sample_offsets[:-1])])
         self.T = self.S[self.cs]
         self.first = candidate_offsets[:-1]
@@ -158,8 +161,8 @@ class _Batch:
     def controls(self, track, a, b, start_slope, start_free, weights=None, start_values=None, end_values=None,
                  end_free=None):
         """Gathered samples and the fitted control values of trial segments [a, b] (global candidate indices) of
-        ``track`` (batch indices): (idx, seg, starts, basis, P0, P1, P2, P3); basis: the four Bernstein columns
-        (L, 1) at the samples, then what the end values contribute (L, C) (P0·b0 + P3·b3). The arguments are
+        ``track`` (batch indices): (idx, seg, starts, basis, P0, P1, P2, P3); basis: the four Bernstein values
+        (L,) at the samples, then what the end values contribute (C, L) (P0·b0 + P3·b3). The arguments are
         those of `gather` and `solve`."""
         trials = self.gather(track, a, b, start_slope, start_free, start_values, end_values, end_free)
         P1, P2, P3, ends = self.solve(trials, weights)
@@ -178,7 +181,7 @@ class _Batch:
         idx = np.arange(lengths.sum()) - np.repeat(starts - sa, lengths)
         ta, tb = self.T[a], self.T[b]
         span = tb - ta
-        u = (self.S[idx] - ta[seg]) / span[seg]
+        u = (np.take(self.S, idx) - np.take(ta, seg)) / np.take(span, seg)
         s = 1.0 - u
         us = 3.0 * u * s
         b0, b1, b2, b3 = s * s * s, us * s, us * u, u * u * u
@@ -189,12 +192,16 @@ class _Batch:
         end_zero = self.hold_after[b]  # a hold starts at b: flat end
         end_fixed = end_zero | (self.cyclic[track] & (b == self.last[track]))[:, None]
         end_slope = np.where(end_zero, 0.0, self.seam[track])
-        b0, b1, b2, b3 = b0[:, None], b1[:, None], b2[:, None], b3[:, None]
         # One set of sums serves both a fixed end value and a fitted one: with r0 = target - P0·b0, the fixed end's
         # right-hand sides are Σ b_i r0 - P3 Σ b_i b3.
-        r0 = self.Y[idx] - P0[seg] * b0
-        terms = np.concatenate((b1 * b1, b1 * b2, b2 * b2, b1 * b3, b2 * b3, b3 * b3, b1 * r0, b2 * r0, b3 * r0),
-                               axis=1)
+        r0 = np.take(self.YT, idx, axis=1)
+        r0 -= np.take(P0.T, seg, axis=1) * b0
+        C = len(r0)
+        terms = np.empty((6 + 3 * C, len(idx)))
+        for row, (x, y) in enumerate(((b1, b1), (b1, b2), (b2, b2), (b1, b3), (b2, b3), (b3, b3))):
+            np.multiply(x, y, out=terms[row])
+        for row, x in zip((6, 6 + C, 6 + 2 * C), (b1, b2, b3)):
+            np.multiply(x, r0, out=terms[row : row + C])
         free3 = None
         if end_free is not None:
             free3 = end_free & start_free & ~(end_fixed | inside).any(axis=1)
@@ -206,11 +213,11 @@ class _Batch:
         """The least-squares control values (P1, P2, P3) (k, C) of the `_Trials` (their samples weighted by
         ``weights`` (L,) if given), and what their end values contribute at the samples (L, C) (P0·b0 + P3·b3)."""
         t = trials
-        terms = t.terms if weights is None else t.terms * weights[:, None]
-        A = np.add.reduceat(terms, t.starts)
-        A11, A12, A22, A13, A23, A33 = (A[:, i : i + 1] for i in range(6))
+        terms = t.terms if weights is None else t.terms * weights
+        A = np.add.reduceat(terms, t.starts, axis=1)
+        A11, A12, A22, A13, A23, A33 = (A[i][:, None] for i in range(6))
         C = t.P0.shape[1]
-        h1, h2, h3 = A[:, 6 : 6 + C], A[:, 6 + C : 6 + 2 * C], A[:, 6 + 2 * C :]
+        h1, h2, h3 = A[6 : 6 + C].T, A[6 + C : 6 + 2 * C].T, A[6 + 2 * C :].T
         P3 = t.P3
         g1, g2 = h1 - A13 * P3, h2 - A23 * P3
         start_free, end_fixed = t.start_free[:, None], t.end_fixed
@@ -227,35 +234,38 @@ class _Batch:
         P1 = np.where(t.inside, t.P0, P1)
         P2 = np.where(t.inside, t.P0, P2)
         b0, _b1, _b2, b3 = t.basis
-        return P1, P2, P3, t.P0[t.seg] * b0 + P3[t.seg] * b3
+        return P1, P2, P3, np.take(t.P0.T, t.seg, axis=1) * b0 + np.take(P3.T, t.seg, axis=1) * b3
 
     def play(self, track, idx, seg, basis, P0, P1, P2, P3):
-        """Channel values (L, C) the segments play at their samples (fixed channels play their target); P0 and P3
+        """Channel values (C, L) the segments play at their samples (fixed channels play their target); P0 and P3
         are those ``basis`` was made with."""
         _b0, b1, b2, _b3, ends = basis
-        values = ends + P1[seg] * b1 + P2[seg] * b2
+        values = ends + np.take(P1.T, seg, axis=1) * b1
+        values += np.take(P2.T, seg, axis=1) * b2
         if self.any_fixed:
-            values = np.where(self.fixed[track][seg], self.Y[idx], values)
+            values = np.where(np.take(self.fixed[track].T, seg, axis=1), np.take(self.YT, idx, axis=1), values)
         return values
 
     def within(self, track, idx, seg, starts, values, excess=None):
         """(k,) whether every sample of each segment is within the tolerances. ``excess``: a list that receives
         each sample's error relative to the tolerance (L,), about (angle / tolerance)² (or (distance / location
         tolerance)², whichever is larger): above 1 means outside."""
-        q = _quaternions(values[:, : self.rc], self.mode)
-        dot = np.einsum("ij,ij->i", q, self.Q[idx])
-        norm = np.einsum("ij,ij->i", q, q)
-        cos2 = self.cos2[track][seg]
+        q = _quaternions(values[: self.rc], self.mode)
+        target = np.take(self.QT, idx, axis=1)
+        dot = _sum_of_products(q, target)
+        norm = _sum_of_products(q, q)
+        cos2 = np.take(self.cos2[track], seg)
         ok = dot * dot >= cos2 * norm
         if excess is not None:
             # 1 - cos²(θ/2) = sin²(θ/2), against its value at the tolerance
             relative = np.maximum(norm - dot * dot, 0.0) / np.maximum((1.0 - cos2) * norm, 1e-300)
-        if values.shape[1] > self.rc:
-            d = values[:, self.rc :] - self.Y[idx, self.rc :]
-            d2 = np.einsum("ij,ij->i", d, d)
-            ok &= d2 <= self.loc2[track][seg]
+        if len(values) > self.rc:
+            d = values[self.rc :] - np.take(self.YT[self.rc :], idx, axis=1)
+            d2 = _sum_of_products(d, d)
+            loc2 = np.take(self.loc2[track], seg)
+            ok &= d2 <= loc2
             if excess is not None:
-                relative = np.maximum(relative, d2 / np.maximum(self.loc2[track][seg], 1e-300))
+                relative = np.maximum(relative, d2 / np.maximum(loc2, 1e-300))
         if excess is not None:
             excess.append(relative)
         return np.logical_and.reduceat(ok, starts)
@@ -293,12 +303,21 @@ def _free_end(free, sums, rhs, lengths, target_end, P1, P2, P3):
 
 
 def _quaternions(values, mode):
-    """Quaternions (not normalized for QUATERNION: the caller compares |<q, Q>|² with |q|²) of channel values."""
+    """Quaternions (4, L) (not normalized for QUATERNION: the caller compares |<q, Q>|² with |q|²) of channel values
+    (channels, L)."""
     if mode == "QUATERNION":
         return values
     if mode == "AXIS_ANGLE":
-        return rotation_modes.axis_angle_to_quaternion(values)
-    return rotation_modes.euler_to_quaternion(values, mode)
+        return rotation_modes.axis_angle_to_quaternion(values.T).T
+    return rotation_modes.euler_to_quaternion(values.T, mode).T
+
+
+def _sum_of_products(a, b):
+    """Σ_k a[k] b[k] over the first axis of (K, L) arrays."""
+    out = a[0] * b[0]
+    for k in range(1, len(a)):
+        out += a[k] * b[k]
+    return out
 
 
 def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes=None):
@@ -508,11 +527,16 @@ def _align_keys(batch, track, keys, values, p1, p2, left, right):
     third_r = ((batch.T[kc] - batch.T[kb]) / 3.0)[:, None]
     # left: P2 = P3 - m·third_l; right: P1 = P0 + m·third_r. Residuals without the m terms:
     b0, b1, b2, b3, _ends = basis_l
-    r_l = batch.Y[idx_l] - P0_l[seg_l] * b0 - p1[left][seg_l] * b1 - P3_l[seg_l] * (b2 + b3)
+    at = lambda x, seg: np.take(x.T, seg, axis=1)  # noqa: E731 (per-trial (k, C) at the samples: (C, L))
+    r_l = (np.take(batch.YT, idx_l, axis=1) - at(P0_l, seg_l) * b0 - at(p1[left], seg_l) * b1
+           - at(P3_l, seg_l) * (b2 + b3))
     c0, c1, c2, c3, _ends = basis_r
-    r_r = batch.Y[idx_r] - P0_r[seg_r] * (c0 + c1) - p2[right][seg_r] * c2 - P3_r[seg_r] * c3
-    num = (np.add.reduceat(-b2 * r_l, starts_l) * third_l + np.add.reduceat(c1 * r_r, starts_r) * third_r)
-    den = (np.add.reduceat(b2 * b2, starts_l) * third_l ** 2 + np.add.reduceat(c1 * c1, starts_r) * third_r ** 2)
+    r_r = (np.take(batch.YT, idx_r, axis=1) - at(P0_r, seg_r) * (c0 + c1) - at(p2[right], seg_r) * c2
+           - at(P3_r, seg_r) * c3)
+    num = (np.add.reduceat(-b2 * r_l, starts_l, axis=1).T * third_l
+           + np.add.reduceat(c1 * r_r, starts_r, axis=1).T * third_r)
+    den = (np.add.reduceat(b2 * b2, starts_l)[:, None] * third_l ** 2
+           + np.add.reduceat(c1 * c1, starts_r)[:, None] * third_r ** 2)
     slope = num / np.where(den > 0.0, den, 1.0)
     new_p2 = P3_l - slope * third_l
     new_p1 = P0_r + slope * third_r
