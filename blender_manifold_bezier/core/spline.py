@@ -27,6 +27,10 @@ from .tracks import check_data, close_times, map_tracks
 
 #: samples evaluated per vectorized block: small enough to stay in cache, large enough to amortize numpy calls.
 BLOCK = 2048
+#: with many tracks, samples × tracks per block at most (and at least 16 samples): each sample's block holds every
+#: track, so 2048 samples of 100 tracks left the cache (measured, 100 tracks × 50 000 samples: 5.6 s in blocks of
+#: 2048 samples, 1.6 s in blocks of 32-64; one track: the same either way).
+BLOCK_POINTS = 4096
 
 
 class BezierSpline:
@@ -132,8 +136,9 @@ class BezierSpline:
             at_knot = self.times[knot] == flat
             out[at_knot] = self._nodes[knot[at_knot]]
             todo = todo[~at_knot]
-        for start in range(0, todo.size, BLOCK):
-            block = todo[start : start + BLOCK]
+        rows = min(BLOCK, max(16, BLOCK_POINTS // max(1, int(np.prod(self.tracks, dtype=int)))))
+        for start in range(0, todo.size, rows):
+            block = todo[start : start + rows]
             out[block] = self._evaluate_block(flat[block], derivative)
         out = np.moveaxis(out, 0, -2)
         return out.reshape(self.tracks + t.shape + (self.manifold.point_dim,))

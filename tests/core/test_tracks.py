@@ -156,3 +156,30 @@ def test_node_steps_are_the_logs_between_the_knots(kind, build):
     spline = BUILDS[build](M, points, times)
     nodes = spline(spline.times)
     np.testing.assert_allclose(spline.node_steps(), M.log(nodes[..., :-1, :], nodes[..., 1:, :]), rtol=0, atol=1e-12)
+
+
+def test_evaluation_blocks_shrink_with_the_tracks_and_do_not_change_the_values(monkeypatch):
+    """Many tracks are evaluated in blocks of fewer samples (BLOCK_POINTS samples × tracks at most), and the values
+    are those of one block of every sample, bit for bit (each sample is evaluated on its own)."""
+    from blender_manifold_bezier.core import spline as spline_module
+
+    M, points = _tracks("so3", (12,), 40)
+    times = np.arange(40.0)
+    spline = interpolate(M, points, times)
+    samples = np.linspace(0.0, 39.0, 1001)
+    blocks = []
+    original = spline_module.BezierSpline._evaluate_block
+
+    def counting(self, t, derivative):
+        blocks.append(len(t))
+        return original(self, t, derivative)
+
+    monkeypatch.setattr(spline_module.BezierSpline, "_evaluate_block", counting)
+    monkeypatch.setattr(spline_module, "BLOCK_POINTS", 12 * 20)
+    small = spline(samples)
+    assert max(blocks) == 20
+    blocks.clear()
+    monkeypatch.setattr(spline_module, "BLOCK_POINTS", 10**9)
+    whole = spline(samples)
+    assert len(blocks) == 1  # every sample off the knots in one block
+    assert np.array_equal(small, whole)

@@ -101,6 +101,11 @@ def evaluate(keys, times):
     return np.where(exact, values[near], out)
 
 
+#: times per block of `evaluate_many` (a block's arrays are this many times the curves' count): on a 10 000-frame
+#: capture (50 000 check times, four channels) the read took 2.5 s unblocked.
+EVALUATE_BLOCK = 4096
+
+
 def evaluate_many(curves, times):
     """`evaluate` of several curves at the same ``times``: (m, len(curves)). Curves keyed on the same frames with
     only Bézier segments (a capture's channels, the keys written here) share one solve for the segments' times."""
@@ -111,15 +116,21 @@ def evaluate_many(curves, times):
         for c in curves)
     if not same:
         return np.stack([evaluate(c, times) for c in curves], axis=1)
-    frames = first.frames
-    k = _segments(first, times)
     co = np.stack([c.co for c in curves], axis=1)  # (n, m, 2)
     right = np.stack([c.handle_right for c in curves], axis=1)
     left = np.stack([c.handle_left for c in curves], axis=1)
+    # in blocks of times, whose temporaries stay in cache
+    return np.concatenate([_evaluate_alike(first.frames, co, right, left, times[start : start + EVALUATE_BLOCK])
+                           for start in range(0, len(times), EVALUATE_BLOCK)])
+
+
+def _evaluate_alike(frames, co, right, left, times):
+    """`evaluate_many` of Bézier curves keyed on the same ``frames``: keys co (n, m, 2) and handles (n, m, 2)."""
+    k = np.clip(np.searchsorted(frames, times, side="right") - 1, 0, max(len(frames) - 2, 0))
     v1, v2, v3, v4 = co[k], right[k], left[k + 1], co[k + 1]  # (t, m, 2)
     shape = v1.shape
     flat = [v.reshape(-1, 2) for v in (v1, v2, v3, v4)]
-    out = bezier_values(*flat, np.repeat(times, len(curves))).reshape(shape[:2])
+    out = bezier_values(*flat, np.repeat(times, co.shape[1])).reshape(shape[:2])
     values = co[:, :, 1]
     out = np.where((times <= frames[0])[:, None], values[0], out)
     out = np.where((times >= frames[-1])[:, None], values[-1], out)

@@ -169,14 +169,25 @@ class _Target:
         return self.target, rotation_modes.to_quaternions(self.target, self.mode)
 
 
+#: samples × tracks per shared spline of `_spline_targets` at most: on short clips sharing saves numpy's per-call
+#: overhead (20 tracks × 10 000 samples: 0.24 -> 0.19 s), on long ones a spline of every track leaves the cache
+#: (100 × 50 000: 4.7 s one by one, 6.3 s all together).
+SPLINE_POINTS = 250_000
+
+
 def _spline_targets(parts):
     """The spline part of every `_Target` that has one: the C¹ SO(3) spline through its keys' rotations. Targets
-    of one mode keyed on the same frames share one spline of many tracks, evaluated at the union of their times."""
+    of one mode keyed on the same frames share splines of many tracks (SPLINE_POINTS), each evaluated at the union
+    of its tracks' times."""
     groups = {}
     for number, part in enumerate(parts):
         if part.inside is not None:
             groups.setdefault((part.mode, part.key_frames.tobytes()), []).append(number)
+    chunks = []
     for numbers in groups.values():
+        size = max(1, SPLINE_POINTS // len(parts[numbers[0]].samples))
+        chunks += [numbers[start : start + size] for start in range(0, len(numbers), size)]
+    for numbers in chunks:
         members = [parts[number] for number in numbers]
         quats = np.stack([_numbered(number, part.key_quaternions) for number, part in zip(numbers, members)])
         try:
