@@ -124,16 +124,15 @@ class _Batch:
         sample_offsets = np.cumsum([0] + [len(p.samples) for p in problems])
         candidate_offsets = np.cumsum([0] + [len(p.candidates) for p in problems])
         self.S = np.concatenate([p.samples for p in problems])
-        self.Y = np.concatenate([p.target for p in problems])
-        # Channel-major copies for the per-sample work: gathers and products of contiguous rows are several times
-        # cheaper than of the columns of (samples, channels) arrays.
-        self.YT = np.ascontiguousarray(self.Y.T)
+        # Channel-major (channels, samples): gathers and products of contiguous rows are several times cheaper than
+        # of the columns of (samples, channels) arrays.
+        self.YT = np.ascontiguousarray(np.concatenate([p.target for p in problems]).T)
         self.QT = np.ascontiguousarray(np.concatenate([p.quats for p in problems]).T)
         self.cs = np.concatenate([p.candidates + o for p, o in zip(problems, sample_offsets[:-1])])
         self.T = self.S[self.cs]
         self.first = candidate_offsets[:-1]
         self.last = candidate_offsets[1:] - 1
-        C = self.Y.shape[1]
+        C = len(self.YT)
         self.fixed = np.stack([p.fixed for p in problems])  # (B, C)
         self.any_fixed = bool(self.fixed.any())
         # hold[i] for the interval after candidate i (False at a track's last candidate); prefix counts per channel
@@ -155,6 +154,10 @@ class _Batch:
         # cos² of half the tolerance: |<q, Q>|² >= cos²·|q|² is "within the tolerance", with no square root or trig
         self.cos2 = np.array([np.cos(0.5 * min(p.tolerance, np.pi)) ** 2 for p in problems])
         self.loc2 = np.array([p.location_tolerance ** 2 for p in problems])
+
+    def at(self, samples):
+        """The target's channel values (k, C) at the samples (k,)."""
+        return np.ascontiguousarray(np.take(self.YT, samples, axis=1).T)
 
     # ------------------------------------------------------------------------------------------- one pass
 
@@ -185,8 +188,8 @@ class _Batch:
         s = 1.0 - u
         us = 3.0 * u * s
         b0, b1, b2, b3 = s * s * s, us * s, us * u, u * u * u
-        P0 = self.Y[sa] if start_values is None else start_values
-        P3 = self.Y[sb] if end_values is None else end_values
+        P0 = self.at(sa) if start_values is None else start_values
+        P3 = self.at(sb) if end_values is None else end_values
         third = (span / 3.0)[:, None]
         inside = (self.hold_count[b] - self.hold_count[a]) == (b - a)[:, None]  # (k, C) held all along
         end_zero = self.hold_after[b]  # a hold starts at b: flat end
@@ -206,7 +209,7 @@ class _Batch:
         if end_free is not None:
             free3 = end_free & start_free & ~(end_fixed | inside).any(axis=1)
         return _Trials(idx, seg, (b0, b1, b2, b3), terms, starts, lengths, P0, P3, P0 + start_slope * third,
-                       P3 - end_slope * third, inside, end_fixed, start_free, free3, self.Y[sb])
+                       P3 - end_slope * third, inside, end_fixed, start_free, free3, self.at(sb))
 
     @staticmethod
     def solve(trials, weights=None):
@@ -328,7 +331,7 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
         return []
     batch = _Batch(problems, mode, rotation_channels)
     B = len(problems)
-    C = batch.Y.shape[1]
+    C = len(batch.YT)
     a = batch.first.copy()
     limit = batch.next_forced[a]
     length = np.ones(B, dtype=np.int64)  # the last accepted segment's length (candidates): the first trial's
@@ -338,7 +341,7 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
     good_p1 = np.zeros((B, C))
     good_p2 = np.zeros((B, C))
     good_p3 = np.zeros((B, C))
-    start_values = batch.Y[batch.cs[a]].copy()  # the current key's values (fitted, unless the key is forced)
+    start_values = batch.at(batch.cs[a])  # the current key's values (fitted, unless the key is forced)
     start_free = ~batch.cyclic.copy()
     active = np.ones(B, dtype=bool)
     # accepted segments, in the order found: (track, end key, p1, p2, end value, failed)
@@ -405,7 +408,7 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
     """Segments per problem from the accepted segments (in the order found), with aligned handles where they
     keep the tolerance."""
     B = len(problems)
-    C = batch.Y.shape[1]
+    C = len(batch.YT)
     track = np.concatenate(found_track)
     order = np.argsort(track, kind="stable")  # per track, in the order found (along the track)
     track = track[order]
@@ -423,7 +426,7 @@ def _segments(batch, problems, found_track, found_end, found_p1, found_p2, found
     rank = np.arange(len(track)) - segment_start[track]
     keys[key_start[track] + rank + 1] = ends
     values = np.empty((len(keys), C))
-    values[key_start] = batch.Y[batch.cs[batch.first]]
+    values[key_start] = batch.at(batch.cs[batch.first])
     values[key_start[track] + rank + 1] = p3
     _align(batch, keys, values, counts, p1, p2)
     results = []
@@ -516,7 +519,7 @@ def _align_keys(batch, track, keys, values, p1, p2, left, right):
     (``right``), ``keys`` = (ka, kb, kc), with their ``values`` (three (k, C))."""
     ka, kb, kc = keys
     va, vb, vc = values
-    zero = np.zeros((len(track), batch.Y.shape[1]))
+    zero = np.zeros((len(track), len(batch.YT)))
     free = np.ones(len(track), dtype=bool)
     # the two segments' samples and Bernstein bases (their control values are replaced below)
     idx_l, seg_l, starts_l, basis_l, P0_l, _a, _b, P3_l = batch.controls(track, ka, kb, zero, free, start_values=va,
