@@ -427,3 +427,25 @@ def test_minimax_refits_only_the_trials_near_the_tolerance(monkeypatch):
     (all_keys, all_refits), (near_keys, near_refits) = keys.values()
     assert near_keys == all_keys
     assert 0 < near_refits < all_refits
+
+
+def test_aligning_in_pieces_changes_nothing(monkeypatch):
+    """The aligned handles are found in pieces of about ALIGN_SAMPLES samples (bounded memory on long captures):
+    pieces of a few keys give the same keys, values and handles, bit for bit, as one piece."""
+    frames = np.arange(1.0, 401.0)
+    problems = []
+    for seed in (50, 51):
+        q = modes.sign_continuous(smooth_quaternions(frames, seed=seed, jitter=math.radians(0.05)))
+        _cand, samples, ci = compute.check_times(frames)
+        played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
+        target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
+        problems.append(compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4,
+                                        tolerance=math.radians(0.1)))
+    found = {}
+    for size in (10**9, 60):
+        monkeypatch.setattr(fitting, "ALIGN_SAMPLES", size)
+        found[size] = fitting.simplify(problems, "QUATERNION", 4)
+    for whole, pieces in zip(found[10**9], found[60]):
+        for name in ("keys", "values", "p1", "p2"):
+            assert np.array_equal(getattr(whole, name), getattr(pieces, name))
+    assert any(len(s.keys) > 10 for s in found[60])

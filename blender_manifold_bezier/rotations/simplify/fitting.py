@@ -492,6 +492,10 @@ def _minimax(batch, track, trials, ok, controls, excess, passes):
     return ok, P1, P2, P3
 
 
+#: samples per vectorized piece of `_align` at most (about: pieces of keys of equal counts).
+ALIGN_SAMPLES = 200_000
+
+
 def _align(batch, keys, values, counts, p1, p2, passes=1):
     """Make interior keys C¹ (one slope per channel for both handles) where both segments next to the key still
     play within the tolerance: the shared slope is the least-squares best one for the two segments together, the
@@ -505,13 +509,16 @@ def _align(batch, keys, values, counts, p1, p2, passes=1):
     # segment s of track i joins keys k and k+1; the segment arriving at key k is k - i - 1, leaving it k - i
     for _ in range(passes):
         for parity in (0, 1):
-            k = np.flatnonzero(interior & (rank % 2 == parity))
-            if not len(k):
+            same_parity = np.flatnonzero(interior & (rank % 2 == parity))
+            if not len(same_parity):
                 continue
-            track = track_of_key[k]
-            left, right = k - track - 1, k - track
-            _align_keys(batch, track, (keys[k - 1], keys[k], keys[k + 1]), (values[k - 1], values[k], values[k + 1]),
-                        p1, p2, left, right)
+            # in pieces of about ALIGN_SAMPLES samples (every key's two segments at once would be the whole clip)
+            samples = int((batch.cs[keys[same_parity + 1]] - batch.cs[keys[same_parity - 1]]).sum())
+            for k in np.array_split(same_parity, samples // ALIGN_SAMPLES + 1):
+                track = track_of_key[k]
+                left, right = k - track - 1, k - track
+                _align_keys(batch, track, (keys[k - 1], keys[k], keys[k + 1]),
+                            (values[k - 1], values[k], values[k + 1]), p1, p2, left, right)
 
 
 def _align_keys(batch, track, keys, values, p1, p2, left, right):
