@@ -90,6 +90,9 @@ def key_spline(manifold, points, times=None, *, lam=0.0, weights=None, tangents=
         new = spline._velocities
         if fixed is not None:
             new = np.where(fixed[..., None], values, new)
+    elif fixed is None:  # no hold after all: the plain natural spline (SO(3): the fast path of many tracks)
+        spline = interpolate(manifold, points, times, evaluation=evaluation)
+        nodes, new, steps = np.moveaxis(spline._nodes, 0, -2), spline._velocities, spline.node_steps()
     else:
         nodes = points
         new, steps = _natural_velocities(manifold, points, times, fixed, values)

@@ -263,7 +263,7 @@ def slope_offsets(frames, domain, periodic=False):
     """(before, after, span): times a little before and after each frame for central differences, inside the
     spline's ``domain`` (t0, t1) (wrapped around it on a closed loop, else clipped), and the time between them."""
     frames = np.asarray(frames, dtype=float)
-    delta = 1e-3 * max(float(np.min(np.diff(frames))) if len(frames) > 1 else 1.0, 1e-3)
+    delta = _slope_delta(frames)
     t0, t1 = domain
     before, after = frames - delta, frames + delta
     if periodic:
@@ -273,6 +273,11 @@ def slope_offsets(frames, domain, periodic=False):
         return before, after, np.full(len(frames), 2.0 * delta)
     before, after = np.maximum(before, t0), np.minimum(after, t1)
     return before, after, after - before
+
+
+def _slope_delta(frames):
+    """The time step of `slope_offsets`' central differences."""
+    return 1e-3 * max(float(np.min(np.diff(frames))) if len(frames) > 1 else 1.0, 1e-3)
 
 
 def _smoothing_lam(times, cutoff_period):
@@ -406,7 +411,10 @@ def _fit_rotation_block(times, quats, frames, shape, lam, modes, references, wha
     offsets = still = None
     if shape.slopes:
         before, after, span = slope_offsets(frames, (times[0], times[-1]), shape.periodic)
-        offsets = (spline(before), spline(after), span)
+        if on_keys:
+            offsets = _along_velocities(spline, frames)
+        else:
+            offsets = (spline(before), spline(after), span)
         still = _still(spline, frames)
     results = []
     for index, mode in enumerate(modes):
@@ -473,6 +481,18 @@ def _on_segments(spline, segment, s, clamp=False):
         cps = np.stack((p0, p1, p2, p3), axis=-2)
     pieces = BezierSpline(_SO3, np.arange(len(used) + 1, dtype=float), cps)
     return pieces(local + s)
+
+
+def _along_velocities(spline, frames):
+    """The offsets of `slope_offsets` on the knots (``frames`` are the spline's times): each node moved a time δ
+    either way along the spline's velocity there, exp(p, ∓δ v), instead of evaluated on the segments on either side.
+    The central differences are then those of the rotations the keys' tangents point to: the channels' derivatives
+    to O(δ²), at the ends too (where the segments allow only a one-sided difference, wrong by O(δ)), without the
+    O(δ) trace of the acceleration's jump at a C¹ knot, and with no De Casteljau per sample."""
+    delta = _slope_delta(frames)
+    step = delta * spline._velocities
+    nodes = _nodes_of(spline)
+    return _SO3.exp(nodes, -step), _SO3.exp(nodes, step), np.full(len(frames), 2.0 * delta)
 
 
 def _still(spline, frames):

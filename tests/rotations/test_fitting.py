@@ -138,3 +138,25 @@ def test_core_dist_is_what_deviation_reports():
     quats = about_x(0.1 * times + 0.05 * np.random.default_rng(2).normal(size=10))
     result = fitting.fit_rotation_track(times, quats, times, mode="QUATERNION", cutoff_period=5.0)
     assert result.max_deviation == pytest.approx(SO3().dist(result.samples, quats).max())
+
+
+@pytest.mark.parametrize("cutoff", [None, 6.0])
+def test_slopes_on_the_key_frames_are_the_spline_derivatives(cutoff):
+    """Baked on the key frames (slopes from the nodes moved along the spline's velocity), the channel slopes are the
+    derivatives of what the same spline plays, taken independently: central differences, h = 1e-5, of its values
+    baked off the keys (evaluated on the segments), in every rotation mode, at the ends too (one-sided there)."""
+    rng = np.random.default_rng(3)
+    times = np.cumsum(rng.uniform(0.6, 1.4, size=30))
+    quats = Rotation.from_rotvec(np.cumsum(rng.normal(scale=0.15, size=(30, 3)), axis=0)).as_quat()[:, [3, 0, 1, 2]]
+    h = 1e-5
+    for mode in rotation_modes.ROTATION_MODES:
+        on_keys = fitting.fit_rotation_track(times, quats, times, mode=mode, cutoff_period=cutoff, slopes=True)
+        probes = np.sort(np.concatenate((times[1:] - h, times[:-1] + h)))
+        off = fitting.fit_rotation_track(times, quats, probes, mode=mode, cutoff_period=cutoff,
+                                         reference=on_keys.values[0])
+        values = {t: v for t, v in zip(probes, off.values)}
+        reference = [(values[t + h] - on_keys.values[0]) / h if i == 0 else
+                     (on_keys.values[-1] - values[t - h]) / h if i == len(times) - 1 else
+                     (values[t + h] - values[t - h]) / (2 * h) for i, t in enumerate(times)]
+        scale = 1.0 + np.abs(on_keys.slopes).max()
+        assert np.abs(on_keys.slopes - np.array(reference)).max() < 1e-4 * scale, mode
