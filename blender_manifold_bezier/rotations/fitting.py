@@ -490,9 +490,16 @@ def _along_velocities(spline, frames):
     to O(δ²), at the ends too (where the segments allow only a one-sided difference, wrong by O(δ)), without the
     O(δ) trace of the acceleration's jump at a C¹ knot, and with no De Casteljau per sample."""
     delta = _slope_delta(frames)
-    step = delta * spline._velocities
+    # q ⊗ Exp(±u) = cos|u/2| q ± q ⊗ (0, sinc·u/2): one product serves both sides.
+    half = (0.5 * delta) * spline._velocities
+    angle = np.sqrt(np.einsum("...i,...i->...", half, half))
+    sinc = np.sinc(angle / np.pi)  # sin(angle) / angle, 1 at 0
+    s = half * sinc[..., None]
     nodes = _nodes_of(spline)
-    return _SO3.exp(nodes, -step), _SO3.exp(nodes, step), np.full(len(frames), 2.0 * delta)
+    w, v = nodes[..., :1], nodes[..., 1:]
+    side = np.concatenate((-np.einsum("...i,...i->...", v, s)[..., None], w * s + np.cross(v, s)), axis=-1)
+    middle = np.cos(angle)[..., None] * nodes
+    return middle - side, middle + side, np.full(len(frames), 2.0 * delta)
 
 
 def _still(spline, frames):
