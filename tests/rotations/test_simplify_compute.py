@@ -449,3 +449,21 @@ def test_aligning_in_pieces_changes_nothing(monkeypatch):
         for name in ("keys", "values", "p1", "p2"):
             assert np.array_equal(getattr(whole, name), getattr(pieces, name))
     assert any(len(s.keys) > 10 for s in found[60])
+
+
+def test_progress_follows_the_search_along_the_frames():
+    """progress(done, total) moves forward as the keys advance along the tracks (candidates passed), many times on
+    a long track, and ends at (total, total)."""
+    frames = np.arange(1.0, 1201.0)
+    q = modes.sign_continuous(smooth_quaternions(frames, seed=60, jitter=math.radians(0.05)))
+    _cand, samples, ci = compute.check_times(frames)
+    played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
+    target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
+    prob = compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4,
+                           tolerance=math.radians(0.1))
+    calls = []
+    fitting.simplify([prob, prob], "QUATERNION", 4, progress=lambda done, total: calls.append((done, total)))
+    total = 2 * (len(prob.candidates) - 1)
+    assert calls[-1] == (total, total)
+    assert all(t == total for _d, t in calls) and [d for d, _t in calls] == sorted(d for d, _t in calls)
+    assert len(calls) > 20 and len(calls) <= 101

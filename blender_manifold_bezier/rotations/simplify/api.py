@@ -27,7 +27,8 @@ def simplify_rotations(objects=(), bones=None, *, progress=None, **settings) -> 
     bone names or PoseBones}, or an iterable of PoseBones), each in its own rotation mode.
 
     ``settings``: SimplifySettings options by name (unknown names raise TypeError listing the known ones);
-    ``progress(done, total)`` is called as owners are done. Returns the SimplifySummary (``lines()`` for the
+    ``progress(done, total)`` is called as the search advances (candidate key frames passed, of every owner's).
+    Returns the SimplifySummary (``lines()`` for the
     report, ``rows()`` for a table). Raises FitError, with nothing changed, for bad input."""
     return simplify_owners(owners_from(objects, bones), settings_from(**settings), progress=progress)
 

@@ -383,20 +383,23 @@ def result(prob, segments, rotation_mode, rotation_channels, names):
 
 def compute(summary, progress=None):
     """Fill in every plan's result (nothing in Blender is read or changed). Raises FitError naming the owner for
-    keys that are no rotation."""
+    keys that are no rotation. ``progress(done, total)`` is called as the search advances: candidate key frames
+    passed, of every owner's."""
     settings = summary.settings
     batches = {}
     for plan, (prob, names, rotation_channels) in zip(summary.plans, problems_of(summary.plans, settings)):
         key = (plan.rotation_mode, prob.target.shape[1])
         batches.setdefault(key, []).append((plan, prob, names, rotation_channels))
+    total = sum(len(prob.candidates) - 1 for members in batches.values() for _plan, prob, _n, _rc in members)
     done = 0
-    total = len(summary.plans)
     for (mode, _channels), members in batches.items():
         rotation_channels = members[0][3]
-        found = fitting.simplify([prob for _plan, prob, _names, _rc in members], mode, rotation_channels)
+        inner = None if progress is None else (lambda passed, _of, before=done: progress(before + passed, total))
+        found = fitting.simplify([prob for _plan, prob, _names, _rc in members], mode, rotation_channels,
+                                 progress=inner)
         for (plan, prob, names, _rc), segments in zip(members, found):
             plan.result = result(prob, segments, mode, rotation_channels, names)
-        done += len(members)
+        done += sum(len(prob.candidates) - 1 for _plan, prob, _names, _rc in members)
         if progress is not None:
             progress(done, total)
     return summary

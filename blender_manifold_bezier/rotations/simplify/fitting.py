@@ -325,7 +325,9 @@ def _sum_of_products(a, b):
 
 def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes=None):
     """The keys of every track in ``problems`` (all in rotation ``mode``, with the same channels): a list of
-    Segments, one per problem. ``minimax_passes``: see MINIMAX_PASSES (its value by default)."""
+    Segments, one per problem. ``minimax_passes``: see MINIMAX_PASSES (its value by default). ``progress(done,
+    total)`` is called as the keys advance along the tracks: candidates passed, of all the tracks' candidates (at
+    each whole percent)."""
     passes = MINIMAX_PASSES if minimax_passes is None else int(minimax_passes)
     if not problems:
         return []
@@ -346,6 +348,8 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
     active = np.ones(B, dtype=bool)
     # accepted segments, in the order found: (track, end key, p1, p2, end value, failed)
     found_track, found_end, found_p1, found_p2, found_p3, found_failed = [], [], [], [], [], []
+    total = int((batch.last - batch.first).sum())
+    percent = -1
     while active.any():
         track = np.flatnonzero(active)
         ta, tb = a[track], b[track]
@@ -399,8 +403,10 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             going = finished[~over]
             limit[going] = batch.next_forced[a[going]]
             b[going] = np.minimum(a[going] + length[going], limit[going])
-        if progress is not None:
-            progress(int(B - active.sum()), B)
+        if progress is not None and 100 * int((a - batch.first).sum()) // max(total, 1) != percent:
+            done = int((a - batch.first).sum())  # (a finished track's start is its last candidate)
+            percent = 100 * done // max(total, 1)
+            progress(done, total)
     return _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_p3, found_failed)
 
 
