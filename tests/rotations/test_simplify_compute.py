@@ -108,6 +108,14 @@ def smooth_quaternions(frames, seed=0, jitter=0.0):
     return q
 
 
+def quaternion_problem(frames, q, tolerance=math.radians(0.1)):
+    """The fitting problem of quaternion keys ``q`` at ``frames`` played linearly between them (as a BVH import)."""
+    _cand, samples, ci = compute.check_times(frames)
+    played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
+    target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
+    return compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4, tolerance=tolerance)
+
+
 def simplify(mode, frames, values, tolerance, *, linear=True, cyclic=False, minimax_passes=None):
     """Keys at ``frames`` with channel ``values`` played with linear interpolation between them (as a BVH import
     is), simplified: (result, problem)."""
@@ -275,12 +283,7 @@ def test_cost_grows_about_linearly_with_frames():
     work = []
     for n in (1000, 4000):
         frames = np.arange(1.0, n + 1.0)
-        q = smooth_quaternions(frames, seed=6, jitter=math.radians(0.01))
-        _cand, samples, ci = compute.check_times(frames)
-        played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
-        target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
-        prob = compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4,
-                               tolerance=math.radians(0.1))
+        prob = quaternion_problem(frames, smooth_quaternions(frames, seed=6, jitter=math.radians(0.01)))
         counted = []
         original = fitting._Batch.within
 
@@ -436,11 +439,7 @@ def test_aligning_in_pieces_changes_nothing(monkeypatch):
     problems = []
     for seed in (50, 51):
         q = modes.sign_continuous(smooth_quaternions(frames, seed=seed, jitter=math.radians(0.05)))
-        _cand, samples, ci = compute.check_times(frames)
-        played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
-        target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
-        problems.append(compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4,
-                                        tolerance=math.radians(0.1)))
+        problems.append(quaternion_problem(frames, q))
     found = {}
     for size in (10**9, 60):
         monkeypatch.setattr(fitting, "ALIGN_SAMPLES", size)
@@ -455,12 +454,8 @@ def test_progress_follows_the_search_along_the_frames():
     """progress(done, total) moves forward as the keys advance along the tracks (candidates passed), many times on
     a long track, and ends at (total, total)."""
     frames = np.arange(1.0, 1201.0)
-    q = modes.sign_continuous(smooth_quaternions(frames, seed=60, jitter=math.radians(0.05)))
-    _cand, samples, ci = compute.check_times(frames)
-    played = np.stack([np.interp(samples, frames, q[:, c]) for c in range(4)], axis=1)
-    target, quats = compute.rotation_target("QUATERNION", frames, samples, played)
-    prob = compute.problem(samples, ci, target, quats, np.zeros(4, bool), rotation_channels=4,
-                           tolerance=math.radians(0.1))
+    prob = quaternion_problem(frames, modes.sign_continuous(smooth_quaternions(frames, seed=60,
+                                                                              jitter=math.radians(0.05))))
     calls = []
     fitting.simplify([prob, prob], "QUATERNION", 4, progress=lambda done, total: calls.append((done, total)))
     total = 2 * (len(prob.candidates) - 1)
