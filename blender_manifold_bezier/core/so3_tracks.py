@@ -130,7 +130,7 @@ def qconjmul(a, b, out=None):
     return _product(_QCONJMUL, a, b, out)
 
 
-def _dot(a, b):
+def dot(a, b):
     """Σ_k a[k] b[k] over the component axis, in a fixed order (einsum's order depends on the shapes, which would
     make a track's result depend on the batch it is fitted in)."""
     out = a[0] * b[0]
@@ -328,7 +328,7 @@ def _starts_from_chunk_ends(ends, chunk):
             for j in range(1, count - 1):
                 qmul(totals[:, j - 1], totals[:, j], out=totals[:, j])
         starts[:, 1:] = totals[:, : count - 1]
-        starts /= np.sqrt(_dot(starts, starts))
+        starts /= np.sqrt(dot(starts, starts))
     return starts
 
 

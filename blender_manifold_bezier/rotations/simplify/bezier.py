@@ -49,9 +49,9 @@ class CurveKeys:
         return len(self.co)
 
 
-def _segments(keys, times):
-    """Index of the segment (its first key) of each time, clipped to [0, n-2]."""
-    return np.clip(np.searchsorted(keys.frames, times, side="right") - 1, 0, max(len(keys) - 2, 0))
+def _segments(frames, times):
+    """Index of the segment (its first key) of each time among keys at ``frames`` (n,), clipped to [0, n-2]."""
+    return np.clip(np.searchsorted(frames, times, side="right") - 1, 0, max(len(frames) - 2, 0))
 
 
 def unsupported(keys, times):
@@ -59,7 +59,7 @@ def unsupported(keys, times):
     times = np.asarray(times, dtype=float)
     if len(keys) < 2 or np.isin(keys.interpolation[:-1], (CONSTANT, LINEAR, BEZIER)).all():
         return np.zeros(times.shape, dtype=bool)  # (the usual case: no segment is of another kind)
-    segment = _segments(keys, times)
+    segment = _segments(keys.frames, times)
     inside = (times > keys.frames[0] + ON_KEY) & (times < keys.frames[-1] - ON_KEY)
     other = ~np.isin(keys.interpolation[segment], (CONSTANT, LINEAR, BEZIER))
     return inside & other & ~_on_key(keys, times)
@@ -81,7 +81,7 @@ def evaluate(keys, times):
     frames, values = keys.frames, keys.co[:, 1]
     if n == 1:
         return np.full(times.shape, values[0])
-    k = _segments(keys, times)
+    k = _segments(keys.frames, times)
     x0, y0 = frames[k], values[k]
     x3, y3 = frames[k + 1], values[k + 1]
     out = y0 + (y3 - y0) * np.clip((times - x0) / (x3 - x0), 0.0, 1.0)  # LINEAR (and the fallback)
@@ -126,7 +126,7 @@ def evaluate_many(curves, times):
 
 def _evaluate_alike(frames, co, right, left, times):
     """`evaluate_many` of Bézier curves keyed on the same ``frames``: keys co (n, m, 2) and handles (n, m, 2)."""
-    k = np.clip(np.searchsorted(frames, times, side="right") - 1, 0, max(len(frames) - 2, 0))
+    k = _segments(frames, times)
     v1, v2, v3, v4 = co[k], right[k], left[k + 1], co[k + 1]  # (t, m, 2)
     shape = v1.shape
     flat = [v.reshape(-1, 2) for v in (v1, v2, v3, v4)]

@@ -390,16 +390,18 @@ def compute(summary, progress=None):
     for plan, (prob, names, rotation_channels) in zip(summary.plans, problems_of(summary.plans, settings)):
         key = (plan.rotation_mode, prob.target.shape[1])
         batches.setdefault(key, []).append((plan, prob, names, rotation_channels))
-    total = sum(len(prob.candidates) - 1 for members in batches.values() for _plan, prob, _n, _rc in members)
+    # progress counts the candidate key frames passed
+    sizes = [sum(len(prob.candidates) - 1 for _plan, prob, _names, _rc in members) for members in batches.values()]
+    total = sum(sizes)
     done = 0
-    for (mode, _channels), members in batches.items():
+    for ((mode, _channels), members), size in zip(batches.items(), sizes):
         rotation_channels = members[0][3]
         inner = None if progress is None else (lambda passed, _of, before=done: progress(before + passed, total))
         found = fitting.simplify([prob for _plan, prob, _names, _rc in members], mode, rotation_channels,
                                  progress=inner)
         for (plan, prob, names, _rc), segments in zip(members, found):
             plan.result = result(prob, segments, mode, rotation_channels, names)
-        done += sum(len(prob.candidates) - 1 for _plan, prob, _names, _rc in members)
+        done += size
         if progress is not None:
             progress(done, total)
     return summary

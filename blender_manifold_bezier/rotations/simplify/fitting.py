@@ -23,10 +23,10 @@ tolerance, key values included.
 
 **Handles aligned wherever that costs no key.** After the search `_align` gives each interior key one slope per
 channel for both handles (Blender's Aligned handles, C¹) where both segments next to it still play within the
-tolerance. A loop (Cycles) uses one seam slope at its first and last
-key. Holds (constant stretches of a channel group) are exact: the stretch is one flat segment, its ends are keys
-with flat handles. (Requiring C¹ during the search, each segment inheriting its start slope, took 1.6 to 2.6 times
-the keys on captures: the error of each inherited slope propagates into the next segment.)
+tolerance. A loop (Cycles) uses one seam slope at its first and last key. Holds (constant stretches of a channel
+group) are exact: the stretch is one flat segment, its ends are keys with flat handles. (Requiring C¹ during the
+search, each segment inheriting its start slope, took 1.6 to 2.6 times the keys on captures: the error of each
+inherited slope propagates into the next segment.)
 
 **Minimax refits (one by default).** With ``MINIMAX_PASSES`` > 0, a trial that the least-squares fit does not
 keep within the tolerance is refitted up to that many times with weights that grow where its error is largest
@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...core import so3_tracks
 from .. import modes as rotation_modes
 
 
@@ -84,9 +85,10 @@ class Segments:
 class _Trials:
     """Trial segments gathered for their fits (`_Batch.gather`). Per sample: idx (L,) into the batch's samples, seg
     (L,) the trial, basis (b0, b1, b2, b3) (L,) the Bernstein values, terms (6 + 3C, L) the products whose sums
-    per trial are the normal equations (channel-major, like every per-sample array of the search). Per trial: starts, lengths (k,) of its samples; P0, P3 (k, C) its key
-    values (P3 where the end is not fitted); P1, P2 (k, C) where they are not fitted; inside, end_fixed (k, C);
-    start_free (k,); free3 (k,) or None: the trials whose end value is fitted; target_end (k, C)."""
+    per trial are the normal equations (channel-major, like every per-sample array of the search). Per trial:
+    starts, lengths (k,) of its samples; P0, P3 (k, C) its key values (P3 where the end is not fitted); P1, P2
+    (k, C) where they are not fitted; inside, end_fixed (k, C); start_free (k,); free3 (k,) or None: the trials
+    whose end value is fitted; target_end (k, C)."""
 
     idx: np.ndarray
     seg: np.ndarray
@@ -103,6 +105,11 @@ class _Trials:
     start_free: np.ndarray
     free3: object
     target_end: np.ndarray
+
+    def end_terms(self, P3):
+        """What the key values contribute at the samples (C, L): P0·b0 + P3·b3, with the end values ``P3`` (k, C)."""
+        b0, _b1, _b2, b3 = self.basis
+        return np.take(self.P0.T, self.seg, axis=1) * b0 + np.take(P3.T, self.seg, axis=1) * b3
 
     def subset(self, rows, samples, seg):
         """The trials ``rows`` (sorted) alone: ``samples`` their samples' positions here, ``seg`` (len(samples),)
@@ -160,16 +167,6 @@ class _Batch:
         return np.ascontiguousarray(np.take(self.YT, samples, axis=1).T)
 
     # ------------------------------------------------------------------------------------------- one pass
-
-    def controls(self, track, a, b, start_slope, start_free, weights=None, start_values=None, end_values=None,
-                 end_free=None):
-        """Gathered samples and the fitted control values of trial segments [a, b] (global candidate indices) of
-        ``track`` (batch indices): (idx, seg, starts, basis, P0, P1, P2, P3); basis: the four Bernstein values
-        (L,) at the samples, then what the end values contribute (C, L) (P0·b0 + P3·b3). The arguments are
-        those of `gather` and `solve`."""
-        trials = self.gather(track, a, b, start_slope, start_free, start_values, end_values, end_free)
-        P1, P2, P3, ends = self.solve(trials, weights)
-        return trials.idx, trials.seg, trials.starts, trials.basis + (ends,), trials.P0, P1, P2, P3
 
     def gather(self, track, a, b, start_slope, start_free, start_values=None, end_values=None, end_free=None):
         """The `_Trials` of trial segments [a, b] of ``track``: their samples, Bernstein bases and what their fits
@@ -236,8 +233,7 @@ class _Batch:
                                    P1, P2, P3)
         P1 = np.where(t.inside, t.P0, P1)
         P2 = np.where(t.inside, t.P0, P2)
-        b0, _b1, _b2, b3 = t.basis
-        return P1, P2, P3, np.take(t.P0.T, t.seg, axis=1) * b0 + np.take(P3.T, t.seg, axis=1) * b3
+        return P1, P2, P3, t.end_terms(P3)
 
     def play(self, track, idx, seg, basis, P0, P1, P2, P3):
         """Channel values (C, L) the segments play at their samples (fixed channels play their target); P0 and P3
@@ -255,8 +251,8 @@ class _Batch:
         tolerance)², whichever is larger): above 1 means outside."""
         q = _quaternions(values[: self.rc], self.mode)
         target = np.take(self.QT, idx, axis=1)
-        dot = _sum_of_products(q, target)
-        norm = _sum_of_products(q, q)
+        dot = so3_tracks.dot(q, target)
+        norm = so3_tracks.dot(q, q)
         cos2 = np.take(self.cos2[track], seg)
         ok = dot * dot >= cos2 * norm
         if excess is not None:
@@ -264,7 +260,7 @@ class _Batch:
             relative = np.maximum(norm - dot * dot, 0.0) / np.maximum((1.0 - cos2) * norm, 1e-300)
         if len(values) > self.rc:
             d = values[self.rc :] - np.take(self.YT[self.rc :], idx, axis=1)
-            d2 = _sum_of_products(d, d)
+            d2 = so3_tracks.dot(d, d)
             loc2 = np.take(self.loc2[track], seg)
             ok &= d2 <= loc2
             if excess is not None:
@@ -313,14 +309,6 @@ def _quaternions(values, mode):
     if mode == "AXIS_ANGLE":
         return rotation_modes.axis_angle_to_quaternion(values.T).T
     return rotation_modes.euler_to_quaternion(values.T, mode).T
-
-
-def _sum_of_products(a, b):
-    """Σ_k a[k] b[k] over the first axis of (K, L) arrays."""
-    out = a[0] * b[0]
-    for k in range(1, len(a)):
-        out += a[k] * b[k]
-    return out
 
 
 def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes=None):
@@ -403,10 +391,11 @@ def simplify(problems, mode, rotation_channels, *, progress=None, minimax_passes
             going = finished[~over]
             limit[going] = batch.next_forced[a[going]]
             b[going] = np.minimum(a[going] + length[going], limit[going])
-        if progress is not None and 100 * int((a - batch.first).sum()) // max(total, 1) != percent:
+        if progress is not None:
             done = int((a - batch.first).sum())  # (a finished track's start is its last candidate)
-            percent = 100 * done // max(total, 1)
-            progress(done, total)
+            if 100 * done // max(total, 1) != percent:
+                percent = 100 * done // max(total, 1)
+                progress(done, total)
     return _segments(batch, problems, found_track, found_end, found_p1, found_p2, found_p3, found_failed)
 
 
@@ -461,8 +450,9 @@ def _minimax(batch, track, trials, ok, controls, excess, passes):
     """Refit the `_Trials` that failed with weights that grow where the error is largest (Lawson's iteration: each
     sample's weight times its error relative to the segment's largest, plus a floor), up to ``passes`` times,
     keeping the first fit that plays within the tolerance (checked as any trial is); their samples and bases are
-    those already gathered. Only trials within MINIMAX_REACH of the tolerance are refitted. ``controls``: the trials' (P1, P2, P3); ``excess``: the samples' errors relative to the
-    tolerance, squared (`_Batch.within`). Returns (ok, P1, P2, P3) updated."""
+    those already gathered. Only trials within MINIMAX_REACH of the tolerance are refitted. ``controls``: the
+    trials' (P1, P2, P3); ``excess``: the samples' errors relative to the tolerance, squared (`_Batch.within`).
+    Returns (ok, P1, P2, P3) updated."""
     ok = ok.copy()
     P1, P2, P3 = (x.copy() for x in controls)
     seg = trials.seg
@@ -493,8 +483,6 @@ def _minimax(batch, track, trials, ok, controls, excess, passes):
         P1[done], P2[done], P3[done] = Q1[fits], Q2[fits], Q3[fits]
         error[samples] = np.sqrt(more[0])
         todo = todo[~fits]
-        if not len(todo):
-            break
     return ok, P1, P2, P3
 
 
@@ -534,21 +522,25 @@ def _align_keys(batch, track, keys, values, p1, p2, left, right):
     va, vb, vc = values
     zero = np.zeros((len(track), len(batch.YT)))
     free = np.ones(len(track), dtype=bool)
-    # the two segments' samples and Bernstein bases (their control values are replaced below)
-    idx_l, seg_l, starts_l, basis_l, P0_l, _a, _b, P3_l = batch.controls(track, ka, kb, zero, free, start_values=va,
-                                                                         end_values=vb)
-    idx_r, seg_r, starts_r, basis_r, P0_r, _c, _d, P3_r = batch.controls(track, kb, kc, zero, free, start_values=vb,
-                                                                         end_values=vc)
+    # the two segments' samples and Bernstein bases (their control values are made below)
+    left_trials = batch.gather(track, ka, kb, zero, free, start_values=va, end_values=vb)
+    right_trials = batch.gather(track, kb, kc, zero, free, start_values=vb, end_values=vc)
+    idx_l, seg_l, starts_l, P0_l, P3_l = (left_trials.idx, left_trials.seg, left_trials.starts, left_trials.P0,
+                                          left_trials.P3)
+    idx_r, seg_r, starts_r, P0_r, P3_r = (right_trials.idx, right_trials.seg, right_trials.starts, right_trials.P0,
+                                          right_trials.P3)
+    basis_l = left_trials.basis + (left_trials.end_terms(P3_l),)
+    basis_r = right_trials.basis + (right_trials.end_terms(P3_r),)
     third_l = ((batch.T[kb] - batch.T[ka]) / 3.0)[:, None]
     third_r = ((batch.T[kc] - batch.T[kb]) / 3.0)[:, None]
     # left: P2 = P3 - m·third_l; right: P1 = P0 + m·third_r. Residuals without the m terms:
     b0, b1, b2, b3, _ends = basis_l
-    at = lambda x, seg: np.take(x.T, seg, axis=1)  # noqa: E731 (per-trial (k, C) at the samples: (C, L))
-    r_l = (np.take(batch.YT, idx_l, axis=1) - at(P0_l, seg_l) * b0 - at(p1[left], seg_l) * b1
-           - at(P3_l, seg_l) * (b2 + b3))
+    per_sample = lambda x, seg: np.take(x.T, seg, axis=1)  # noqa: E731 (per-trial (k, C) at the samples: (C, L))
+    r_l = (np.take(batch.YT, idx_l, axis=1) - per_sample(P0_l, seg_l) * b0 - per_sample(p1[left], seg_l) * b1
+           - per_sample(P3_l, seg_l) * (b2 + b3))
     c0, c1, c2, c3, _ends = basis_r
-    r_r = (np.take(batch.YT, idx_r, axis=1) - at(P0_r, seg_r) * (c0 + c1) - at(p2[right], seg_r) * c2
-           - at(P3_r, seg_r) * c3)
+    r_r = (np.take(batch.YT, idx_r, axis=1) - per_sample(P0_r, seg_r) * (c0 + c1) - per_sample(p2[right], seg_r) * c2
+           - per_sample(P3_r, seg_r) * c3)
     num = (np.add.reduceat(-b2 * r_l, starts_l, axis=1).T * third_l
            + np.add.reduceat(c1 * r_r, starts_r, axis=1).T * third_r)
     den = (np.add.reduceat(b2 * b2, starts_l)[:, None] * third_l ** 2
