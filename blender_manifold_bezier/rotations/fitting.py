@@ -410,10 +410,10 @@ def _fit_rotation_block(times, quats, frames, shape, lam, modes, references, wha
         between_samples = spline(check)
     offsets = still = None
     if shape.slopes:
-        before, after, span = slope_offsets(frames, (times[0], times[-1]), shape.periodic)
         if on_keys:
             offsets = _along_velocities(spline, frames)
         else:
+            before, after, span = slope_offsets(frames, (times[0], times[-1]), shape.periodic)
             offsets = (spline(before), spline(after), span)
         still = _still(spline, frames)
     results = []
@@ -496,6 +496,7 @@ def _along_velocities(spline, frames):
     sinc = np.sinc(angle / np.pi)  # sin(angle) / angle, 1 at 0
     s = half * sinc[..., None]
     nodes = _nodes_of(spline)
+    # (q ⊗ (0, s) written out: quaternion.multiply's general product is 2-3 times slower on these strided views)
     w, v = nodes[..., :1], nodes[..., 1:]
     side = np.concatenate((-np.einsum("...i,...i->...", v, s)[..., None], w * s + np.cross(v, s)), axis=-1)
     middle = np.cos(angle)[..., None] * nodes
